@@ -1,0 +1,243 @@
+"""Two-terminal mechanical networks of springs, dampers and inerters.
+
+A network is written as text: element names joined by ``+`` (series) and
+``||`` (parallel), with parentheses; mixing both operators at one level needs
+parentheses, so ``k || (c + b)`` is spring k in parallel with damper c in
+series with inerter b.  An element's kind is the first letter of its name:
+``k…`` spring [N/m], ``c…`` damper [N·s/m], ``b…`` inerter [kg].
+
+Named layouts (the papers' names):
+
+* ``S1``  spring || damper                    (002, 001 passive)
+* ``S2``  spring || damper || inerter         (002, 001 parallel inerter)
+* ``S3``  spring || (damper + inerter)        (002)
+* ``series_inerter``  the same topology as S3: 004 paper Fig. 6, spring k2 in
+  parallel with a damper c in series with an inerter b (its eqs. 4–6).
+
+The network maps the strut extension delta [m] to the force F [N] it
+transmits (tension positive) by the transfer function G(s) = s·Y(s), Y being
+the velocity admittance.  G is split into a polynomial part
+d0 + d1·s + d2·s² (stiffness, damping, inertance seen directly) and a strictly
+proper rest realised as a state-space system driven by delta, integrated
+exactly for delta piecewise linear in time (first-order hold).
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+LAYOUTS = {
+    "S1": "k || c",
+    "S2": "k || c || b",
+    "S3": "k || (c + b)",
+    "series_inerter": "k || (c + b)",
+}
+
+_TOKEN = re.compile(r"\s*(\|\||\+|\(|\)|[A-Za-z_][A-Za-z0-9_]*)")
+
+
+class NetworkError(ValueError):
+    """A network string that cannot be parsed or evaluated."""
+
+
+@dataclass(frozen=True)
+class Element:
+    name: str
+
+    @property
+    def kind(self) -> str:
+        return self.name[0]
+
+
+@dataclass(frozen=True)
+class Combination:
+    op: str  # "series" or "parallel"
+    parts: tuple
+
+
+def expand_layout(text: str) -> str:
+    """Return the network expression for a layout name, or the text itself."""
+    return LAYOUTS.get(text.strip(), text)
+
+
+def parse(text: str):
+    """Parse a network expression into a tree of Element / Combination."""
+    src = expand_layout(text)
+    tokens, pos = [], 0
+    while pos < len(src):
+        m = _TOKEN.match(src, pos)
+        if not m:
+            if src[pos:].strip() == "":
+                break
+            raise NetworkError(f"network {text!r}: unexpected {src[pos:].strip()[:10]!r} at column {pos + 1}")
+        tokens.append(m.group(1))
+        pos = m.end()
+    if not tokens:
+        raise NetworkError("network is empty; expected e.g. 'k || c || b'")
+    tree, i = _parse_expr(tokens, 0, text)
+    if i != len(tokens):
+        raise NetworkError(f"network {text!r}: unexpected {tokens[i]!r}")
+    return tree
+
+
+def _parse_expr(tokens, i, text):
+    parts = []
+    op = None
+    node, i = _parse_atom(tokens, i, text)
+    parts.append(node)
+    while i < len(tokens) and tokens[i] in ("+", "||"):
+        this = "series" if tokens[i] == "+" else "parallel"
+        if op is not None and this != op:
+            raise NetworkError(f"network {text!r}: mixing '+' and '||' needs parentheses")
+        op = this
+        node, i = _parse_atom(tokens, i + 1, text)
+        parts.append(node)
+    if op is None:
+        return parts[0], i
+    return Combination(op, tuple(parts)), i
+
+
+def _parse_atom(tokens, i, text):
+    if i >= len(tokens):
+        raise NetworkError(f"network {text!r}: ends where an element was expected")
+    tok = tokens[i]
+    if tok == "(":
+        node, i = _parse_expr(tokens, i + 1, text)
+        if i >= len(tokens) or tokens[i] != ")":
+            raise NetworkError(f"network {text!r}: missing ')'")
+        return node, i + 1
+    if tok[0] not in "kcb":
+        raise NetworkError(f"network {text!r}: element {tok!r} must start with k (spring), c (damper) or b (inerter)")
+    return Element(tok), i + 1
+
+
+def elements(tree) -> list[str]:
+    """Names of the elements in a parsed network, in order of appearance."""
+    if isinstance(tree, Element):
+        return [tree.name]
+    out = []
+    for p in tree.parts:
+        for n in elements(p):
+            if n not in out:
+                out.append(n)
+    return out
+
+
+def _trim(p):
+    p = np.atleast_1d(np.asarray(p, dtype=float))
+    nz = np.flatnonzero(p != 0.0)
+    return p[nz[0]:] if nz.size else np.zeros(1)
+
+
+def admittance(tree, values: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity admittance Y(s) = F/V as (numerator, denominator) polynomials."""
+    if isinstance(tree, Element):
+        v = float(values[tree.name])
+        if tree.kind == "k":
+            return np.array([v]), np.array([1.0, 0.0])  # k/s
+        if tree.kind == "c":
+            return np.array([v]), np.array([1.0])  # c
+        return np.array([v, 0.0]), np.array([1.0])  # b s
+    num, den = admittance(tree.parts[0], values)
+    for part in tree.parts[1:]:
+        n2, d2 = admittance(part, values)
+        if tree.op == "parallel":
+            num, den = np.polyadd(np.polymul(num, d2), np.polymul(n2, den)), np.polymul(den, d2)
+        else:  # series: Y = Y1 Y2 / (Y1 + Y2)
+            num, den = np.polymul(num, n2), np.polyadd(np.polymul(den, n2), np.polymul(d2, num))
+        num, den = _trim(num), _trim(den)
+        if not np.any(num):
+            num, den = np.zeros(1), np.ones(1)
+        num, den = _cancel_s(num, den)
+    return num, den
+
+
+def _cancel_s(num, den):
+    """Cancel common factors of s (roots at zero) of num and den."""
+    while len(num) > 1 and len(den) > 1 and num[-1] == 0.0 and den[-1] == 0.0:
+        num, den = num[:-1], den[:-1]
+    return num, den
+
+
+@dataclass
+class Realisation:
+    """F = d0·δ + d1·δ' + d2·δ'' + C·x,  x' = A·x + B·δ."""
+
+    d: np.ndarray  # (d0, d1, d2)
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+
+def realise(tree, values: dict) -> Realisation:
+    """State-space realisation of G(s) = s·Y(s) for the given element values."""
+    num, den = admittance(tree, values)
+    num = np.polymul(num, [1.0, 0.0])
+    num, den = _cancel_s(_trim(num), _trim(den))
+    if not np.any(num):
+        return Realisation(np.zeros(3), np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)))
+    if not np.any(den):
+        raise NetworkError("network has an undefined admittance (check for zero-valued elements in series)")
+    lead = den[0]
+    num, den = num / lead, den / lead
+    q, r = np.polydiv(num, den)
+    q = _trim(q)
+    if len(q) > 3:
+        raise NetworkError("network transfer function has a polynomial part above s² (not a k/c/b network)")
+    d = np.zeros(3)
+    d[: len(q)] = q[::-1]
+    n = len(den) - 1
+    r = np.concatenate([np.zeros(max(0, n - len(r))), r])[-n:] if n > 0 else np.zeros(0)
+    if n == 0 or not np.any(r):
+        return Realisation(d, np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)))
+    # controllable canonical form of r(s)/den(s), den monic of degree n
+    A = np.zeros((n, n))
+    A[0, :] = -den[1:]
+    if n > 1:
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = r.reshape(1, n)
+    return Realisation(d, A, B, C)
+
+
+def frequency_response(tree, values: dict, omega) -> np.ndarray:
+    """Complex G(jω) = F/δ of the network [N/m] at angular frequencies ω [rad/s]."""
+    num, den = admittance(tree, values)
+    s = 1j * np.asarray(omega, dtype=float)
+    return s * np.polyval(num, s) / np.polyval(den, s)
+
+
+class FirstOrderHold:
+    """Exact discretisation of x' = A x + B u for u linear over each step."""
+
+    def __init__(self, A: np.ndarray, B: np.ndarray):
+        self.A, self.B = A, B
+        self._h = None
+
+    def matrices(self, h: float):
+        if h != self._h:
+            n, m = self.B.shape
+            M = np.zeros((n + 2 * m, n + 2 * m))
+            M[:n, :n] = self.A * h
+            M[:n, n:n + m] = self.B * h
+            M[n:n + m, n + m:] = np.eye(m)
+            E = expm(M)
+            self._phi = E[:n, :n]
+            self._g0 = E[:n, n:n + m]  # response to u0 held
+            self._g1 = E[:n, n + m:]  # response to the ramp (u1 - u0)
+            self._h = h
+        return self._phi, self._g0, self._g1
+
+    def step(self, x: np.ndarray, u0, u1, h: float) -> np.ndarray:
+        phi, g0, g1 = self.matrices(h)
+        u0 = np.atleast_1d(u0)
+        u1 = np.atleast_1d(u1)
+        return phi @ x + g0 @ u0 + g1 @ (u1 - u0)

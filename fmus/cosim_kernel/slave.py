@@ -1,0 +1,108 @@
+"""Base class for cosim's pythonfmu slaves: ports, parameters, full state save.
+
+Port convention (see the project's DESIGN notes): a body exposes outputs
+``<port>.<axis>.x/.v/.a`` and an input ``<port>.<axis>.F``; a two-terminal
+element exposes inputs ``<terminal>.<axis>.x/.v/.a`` and an output
+``<terminal>.<axis>.F`` (the force it exerts on that terminal's body).
+
+Outputs are computed when read, from the current state and the current inputs,
+so direct feedthrough (an inerter's force from an acceleration, a body's
+acceleration from a force) is exact at every communication point.
+Each output declares the inputs it depends on directly (``depends``); the
+build writes them into modelDescription.xml.
+"""
+from __future__ import annotations
+
+import copy
+import pickle
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+_TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
+
+
+class PortSlave(Fmi2Slave):
+    """A slave whose variables live in plain dicts (``self.p`` parameters, ``self.u`` inputs)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.p: dict = {}
+        self.u: dict = {}
+        self.output_dependencies: dict[str, list[str]] = {}
+        self.units: dict[str, str] = {}  # written into modelDescription.xml by the build
+        self.time = 0.0
+
+    # -- registration -------------------------------------------------------
+    def parameter(self, name: str, start, description: str = "", unit: str | None = None):
+        """A fixed parameter (set before initialisation)."""
+        self.p[name] = start
+        cls = _TYPES[type(start)]
+        kw = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                  initial=Fmi2Initial.exact, description=description,
+                  getter=lambda n=name: self.p[n], setter=lambda v, n=name: self.p.__setitem__(n, v))
+        if unit:
+            self.units[name] = unit
+        self.register_variable(cls(name, **kw), nested=False)
+
+    def input(self, name: str, start: float = 0.0, description: str = "", unit: str | None = None):
+        """A continuous real input."""
+        self.u[name] = start
+        kw = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                  description=description,
+                  getter=lambda n=name: self.u[n], setter=lambda v, n=name: self.u.__setitem__(n, v))
+        if unit:
+            self.units[name] = unit
+        self.register_variable(Real(name, start=start, **kw), nested=False)
+
+    def output(self, name: str, getter, depends=(), description: str = "", unit: str | None = None,
+               discrete: bool = False):
+        """A real output computed by ``getter()``; ``depends`` lists the inputs it reads directly."""
+        self.output_dependencies[name] = list(depends)
+        kw = dict(causality=Fmi2Causality.output,
+                  variability=Fmi2Variability.discrete if discrete else Fmi2Variability.continuous,
+                  description=description, getter=getter)
+        if unit:
+            self.units[name] = unit
+        self.register_variable(Real(name, **kw), nested=False)
+
+    # -- lifecycle -----------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def enter_initialization_mode(self):
+        self.initialise()
+
+    def exit_initialization_mode(self):
+        self.initialise()
+
+    def initialise(self):
+        """Apply parameters and start inputs; called on entering and on leaving
+        initialisation mode, so it must be idempotent (override)."""
+
+    # -- state ---------------------------------------------------------------
+    def internal_state(self) -> dict:
+        """Everything besides parameters and inputs that defines the slave (override)."""
+        return {}
+
+    def restore_internal_state(self, state: dict):
+        """Inverse of ``internal_state`` (override)."""
+
+    def _get_fmu_state(self):
+        return copy.deepcopy({"p": self.p, "u": self.u, "time": self.time, "internal": self.internal_state()})
+
+    def _set_fmu_state(self, state):
+        state = copy.deepcopy(state)
+        self.p.update(state["p"])
+        self.u.update(state["u"])
+        self.time = state["time"]
+        self.restore_internal_state(state["internal"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return pickle.loads(state)

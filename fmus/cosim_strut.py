@@ -1,0 +1,115 @@
+"""Two-terminal suspension strut: any series/parallel network of k, c and b.
+
+Terminals ``top`` (e.g. the sprung mass) and ``bottom`` (e.g. the wheel) on
+axis z: inputs ``<t>.z.x/.v/.a`` [m, m/s, m/s²], outputs ``<t>.z.F`` [N], the
+force on that terminal's body.  Extension δ = x_top − x_bottom; the strut
+force ``force`` is tension-positive, so the top body feels −force and the
+bottom body +force.
+
+``network`` is a layout name (S1, S2, S3, series_inerter) or an expression
+such as ``k || (c + b) || (k2 + b2)`` over the element parameters k, k2, k3
+[N/m], c, c2, c3 [N·s/m], b, b2, b3 [kg] (see cosim_kernel.network).
+
+``mode`` = ``skyhook`` switches damper ``c`` between ``c_max`` and ``c_min``
+by the two-state skyhook law (001 paper eq. 7): c = c_max when
+v_top·(v_top − v_bottom) > 0, else c_min.  ``c`` must then be a parallel
+branch of the whole network.
+
+Internal states of series branches are integrated exactly for δ linear over
+the step, between the value at the previous step's end and the value set for
+this step (the master sets kinematic inputs at the step's end when it
+extrapolates).
+"""
+import numpy as np
+
+from cosim_kernel import network as net
+from cosim_kernel.slave import PortSlave
+
+TERMINALS = ("top", "bottom")
+KINEMATIC = tuple(f"{t}.z.{q}" for t in TERMINALS for q in "xva")
+ELEMENTS = {"k": "N/m", "k2": "N/m", "k3": "N/m", "c": "N.s/m", "c2": "N.s/m", "c3": "N.s/m",
+            "b": "kg", "b2": "kg", "b3": "kg"}
+
+
+class CosimStrut(PortSlave):
+    author = "cosim"
+    description = "Two-terminal k/c/b network strut (axis z) with optional two-state skyhook"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("network", "S2", "layout name or network expression")
+        defaults = {"k": 22000.0, "c": 1500.0, "b": 0.0}
+        for name, unit in ELEMENTS.items():
+            self.parameter(name, defaults.get(name, 0.0), f"element {name}", unit)
+        self.parameter("mode", "passive", "passive | skyhook")
+        self.parameter("c_max", 1500.0, "skyhook damping when on", "N.s/m")
+        self.parameter("c_min", 900.0, "skyhook damping when off", "N.s/m")
+        for name in KINEMATIC:
+            unit = {"x": "m", "v": "m/s", "a": "m/s2"}[name[-1]]
+            self.input(name, 0.0, "terminal motion", unit)
+        self.output("top.z.F", lambda: -self.force(), KINEMATIC, "force on the top body", "N")
+        self.output("bottom.z.F", lambda: self.force(), KINEMATIC, "force on the bottom body", "N")
+        self.output("force", self.force, KINEMATIC, "strut force, tension positive", "N")
+        self.output("deflection", self.delta, ("top.z.x", "bottom.z.x"), "extension x_top - x_bottom", "m")
+        self.output("c_active", self.damping, ("top.z.v", "bottom.z.v"), "damping of element c now", "N.s/m")
+        self.initialise()
+
+    def initialise(self):
+        try:
+            tree = net.parse(self.p["network"])
+            names = net.elements(tree)
+            unknown = [n for n in names if n not in ELEMENTS]
+            if unknown:
+                raise net.NetworkError(f"network {self.p['network']!r}: unknown element(s) {unknown}; "
+                                       f"available: {', '.join(ELEMENTS)}")
+        except net.NetworkError as e:
+            raise ValueError(str(e)) from None
+        values = {n: float(self.p[n]) for n in ELEMENTS}
+        self.skyhook = self.p["mode"] == "skyhook"
+        if self.p["mode"] not in ("passive", "skyhook"):
+            raise ValueError(f"mode must be 'passive' or 'skyhook', got {self.p['mode']!r}")
+        if self.skyhook:
+            if not (tree == net.Element("c") or (isinstance(tree, net.Combination) and tree.op == "parallel"
+                                                   and net.Element("c") in tree.parts)):
+                raise ValueError("skyhook mode needs damper 'c' as a parallel branch of the network")
+            values["c"] = 0.0
+        self.real = net.realise(tree, values)
+        self.d0, self.d1, self.d2 = (float(v) for v in self.real.d)
+        self.C = self.real.C[0] if self.real.n_states else np.zeros(0)
+        self.hold = net.FirstOrderHold(self.real.A, self.real.B) if self.real.n_states else None
+        self.xs = np.zeros(self.real.n_states)
+        self.delta_prev = self.delta()
+
+    def delta(self) -> float:
+        return self.u["top.z.x"] - self.u["bottom.z.x"]
+
+    def damping(self) -> float:
+        if not self.skyhook:
+            return float(self.p["c"])
+        vt, vb = self.u["top.z.v"], self.u["bottom.z.v"]
+        return float(self.p["c_max"]) if vt * (vt - vb) > 0.0 else float(self.p["c_min"])
+
+    def force(self) -> float:
+        u = self.u
+        f = (self.d0 * (u["top.z.x"] - u["bottom.z.x"]) + self.d1 * (u["top.z.v"] - u["bottom.z.v"])
+             + self.d2 * (u["top.z.a"] - u["bottom.z.a"]))
+        if self.skyhook:
+            f += self.damping() * (u["top.z.v"] - u["bottom.z.v"])
+        if self.hold is not None:
+            f += float(self.C @ self.xs)
+        return f
+
+    def do_step(self, current_time, step_size):
+        d1 = self.delta()
+        if self.hold is not None:
+            self.xs = self.hold.step(self.xs, self.delta_prev, d1, step_size)
+        self.delta_prev = d1
+        self.time = current_time + step_size
+        return True
+
+    def internal_state(self):
+        return {"xs": self.xs.copy(), "delta_prev": self.delta_prev}
+
+    def restore_internal_state(self, s):
+        self.xs = np.array(s["xs"], dtype=float)
+        self.delta_prev = s["delta_prev"]
