@@ -67,6 +67,37 @@ class PortSlave(Fmi2Slave):
             self.units[name] = unit
         self.register_variable(Real(name, **kw), nested=False)
 
+    # -- fast batched access (pythonfmu's generic loop checks types per value) ----
+    def _real_tables(self):
+        get, put = {}, {}
+        for vr, var in self.vars.items():
+            if isinstance(var, Real):
+                get[vr] = var.getter
+                if var.causality == Fmi2Causality.input:
+                    put[vr] = (self.u, var.name)
+                elif var.setter is not None:
+                    put[vr] = var.setter
+        self._rget, self._rput = get, put
+        return get, put
+
+    def get_real(self, vrs):
+        get = getattr(self, "_rget", None) or self._real_tables()[0]
+        try:
+            return [float(get[vr]()) for vr in vrs]
+        except KeyError as e:
+            raise TypeError(f"Variable with valueReference={e.args[0]} is not of type Real!") from None
+
+    def set_real(self, vrs, values):
+        put = getattr(self, "_rput", None) or self._real_tables()[1]
+        for vr, value in zip(vrs, values):
+            target = put.get(vr)
+            if target is None:
+                raise TypeError(f"Variable with valueReference={vr} is not a settable Real!")
+            if type(target) is tuple:
+                target[0][target[1]] = value
+            else:
+                target(value)
+
     # -- lifecycle -----------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)

@@ -1,0 +1,229 @@
+"""One FMU instance over fmpy: variables, parameters, fast batched get/set, state.
+
+The master's hot loop calls the FMU's own ctypes functions with arrays built
+once (:meth:`FmuInstance.bind_real`), never fmpy's list-converting helpers.
+"""
+from __future__ import annotations
+
+import ctypes
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+from cosim.errors import CosimError
+
+_EXTRACTED: dict[Path, Path] = {}
+
+
+def safe_extract(fmu: Path, dest: Path) -> Path:
+    """Unzip ``fmu`` into ``dest``, refusing members whose paths escape ``dest``."""
+    dest = dest.resolve()
+    with zipfile.ZipFile(fmu) as z:
+        for name in z.namelist():
+            p = PurePosixPath(name.replace("\\", "/"))
+            target = (dest / p).resolve()
+            if p.is_absolute() or ":" in name or not str(target).startswith(str(dest)):
+                raise CosimError(f"{fmu}: archive member {name!r} would be written outside the extraction folder")
+        z.extractall(dest)
+    return dest
+
+
+def extracted(fmu: Path) -> Path:
+    """Extraction folder of ``fmu`` (once per process and FMU file)."""
+    import tempfile
+
+    fmu = Path(fmu).resolve()
+    if fmu not in _EXTRACTED:
+        _EXTRACTED[fmu] = safe_extract(fmu, Path(tempfile.mkdtemp(prefix=f"cosim_{fmu.stem[:20]}_")))
+    return _EXTRACTED[fmu]
+
+
+@dataclass
+class Variable:
+    name: str
+    vr: int
+    type: str  # Real, Integer, Boolean, String
+    causality: str
+    variability: str
+    start: object
+    unit: str | None
+    description: str | None
+    depends_on: list[str] | None = None  # outputs: inputs read directly (None: unknown → all)
+
+
+@dataclass
+class FmuInfo:
+    """What the orchestrator needs to know of an FMU file before instantiating it."""
+
+    path: Path
+    guid: str
+    model_name: str
+    identifier: str
+    variables: dict[str, Variable]
+    can_get_set_state: bool
+    can_serialize_state: bool
+    model_description_xml: bytes = field(repr=False, default=b"")
+
+    @classmethod
+    def read(cls, path: Path) -> "FmuInfo":
+        path = Path(path)
+        if not path.exists():
+            raise CosimError(f"FMU file {path} does not exist")
+        try:
+            md = read_model_description(str(path))
+        except Exception as e:  # noqa: BLE001 - any unreadable archive is the user's file
+            raise CosimError(f"{path}: not a readable FMI 2.0 FMU ({e})") from None
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            raise CosimError(f"{path}: cosim runs FMI 2.0 co-simulation FMUs; this is FMI {md.fmiVersion}"
+                             f"{'' if md.coSimulation else ' without co-simulation'}")
+        variables = {}
+        for v in md.modelVariables:
+            variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
+                                         v.start, getattr(v, "unit", None), v.description)
+        inputs = [n for n, v in variables.items() if v.causality == "input"]
+        for u in md.outputs:
+            deps = u.dependencies
+            variables[u.variable.name].depends_on = inputs if deps is None else \
+                [d.name for d in deps if d.causality == "input"]
+        for v in variables.values():
+            if v.causality == "output" and v.depends_on is None:
+                v.depends_on = inputs
+        with zipfile.ZipFile(path) as z:
+            xml = z.read("modelDescription.xml")
+        cs = md.coSimulation
+        return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
+                   bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate), xml)
+
+    def names(self, causality: str) -> list[str]:
+        return [n for n, v in self.variables.items() if v.causality == causality]
+
+
+class FmuInstance:
+    """A live instance of an FMU (co-simulation, FMI 2.0)."""
+
+    def __init__(self, name: str, info: FmuInfo):
+        self.name = name
+        self.info = info
+        self.messages: list[str] = []
+        self._slave: FMU2Slave | None = None
+
+    # -- lifecycle -----------------------------------------------------------
+    def instantiate(self) -> None:
+        info = self.info
+        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(extracted(info.path)),
+                                modelIdentifier=info.identifier, instanceName=self.name)
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(self._log)  # logging on, or Python errors vanish
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except Exception:  # noqa: BLE001 - formatting proxy is optional
+            pass
+        self._call("instantiate", lambda: self._slave.instantiate(callbacks=self._callbacks, loggingOn=True))
+        self.component = self._slave.component
+        dll = self._slave.dll
+        # fresh function pointers (CDLL item access does not share fmpy's wrapped ones)
+        self._fn = {n: dll[n] for n in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep",
+                                        "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")}
+        for f in self._fn.values():
+            f.restype = ctypes.c_int
+        self._fn["fmi2DoStep"].argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        self._comp = ctypes.c_void_p(self.component)
+
+    def _log(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.messages.append(text.strip())
+
+    def last_message(self) -> str:
+        for m in reversed(self.messages):
+            line = m.strip().splitlines()[-1] if m.strip() else ""
+            if line:
+                return line
+        return "no message from the FMU"
+
+    def _call(self, what: str, fn):
+        try:
+            return fn()
+        except Exception as e:  # noqa: BLE001 - FMU failures become one readable line
+            raise CosimError(f"{self.name}: {what} failed: {self.last_message()} ({e})") from None
+
+    def setup(self, start: float, stop: float) -> None:
+        self._call("setupExperiment", lambda: self._slave.setupExperiment(startTime=start, stopTime=stop))
+
+    def enter_initialization(self) -> None:
+        self._call("enterInitializationMode", self._slave.enterInitializationMode)
+
+    def exit_initialization(self) -> None:
+        self._call("exitInitializationMode", self._slave.exitInitializationMode)
+
+    def terminate(self) -> None:
+        if self._slave is not None:
+            try:
+                self._slave.terminate()
+                self._slave.freeInstance()
+            except Exception:  # noqa: BLE001 - best effort at shutdown
+                pass
+            self._slave = None
+
+    # -- variables by name (set-up time, not the hot loop) -----------------------
+    def set_parameter(self, name: str, value) -> None:
+        v = self.info.variables[name]
+        s = self._slave
+        try:
+            if v.type == "Real":
+                s.setReal([v.vr], [float(value)])
+            elif v.type in ("Integer", "Enumeration"):
+                s.setInteger([v.vr], [int(value)])
+            elif v.type == "Boolean":
+                s.setBoolean([v.vr], [bool(value)])
+            else:
+                s.setString([v.vr], [str(value)])
+        except Exception:  # noqa: BLE001
+            raise CosimError(f"{self.name}.{name}: setting {value!r} failed: {self.last_message()}") from None
+
+    def get(self, name: str):
+        v = self.info.variables[name]
+        s = self._slave
+        if v.type == "Real":
+            return s.getReal([v.vr])[0]
+        if v.type in ("Integer", "Enumeration"):
+            return s.getInteger([v.vr])[0]
+        if v.type == "Boolean":
+            return s.getBoolean([v.vr])[0]
+        return s.getString([v.vr])[0].decode() if isinstance(s.getString([v.vr])[0], bytes) \
+            else s.getString([v.vr])[0]
+
+    # -- hot loop ------------------------------------------------------------
+    def bind_real(self, names: list[str], buffer: np.ndarray, offset: int):
+        """Pre-built (vr array, count, value pointer) for a batched get/set of ``names``
+        into ``buffer[offset:offset+len(names)]`` (a float64 array that must outlive the binding)."""
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.info.variables[x].vr for x in names])
+        ptr = ctypes.cast(buffer.ctypes.data + 8 * offset, ctypes.POINTER(ctypes.c_double))
+        return vrs, ctypes.c_size_t(n), ptr
+
+    def raw(self):
+        """(component, setReal, getReal, doStep) for the master's hot loop."""
+        return self._comp, self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+
+    # -- state -----------------------------------------------------------------
+    def get_state(self) -> ctypes.c_void_p:
+        state = ctypes.c_void_p()
+        if self._fn["fmi2GetFMUstate"](self._comp, ctypes.byref(state)) > 1:
+            raise CosimError(f"{self.name}: fmi2GetFMUstate failed: {self.last_message()}")
+        return state
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        if self._fn["fmi2SetFMUstate"](self._comp, state) > 1:
+            raise CosimError(f"{self.name}: fmi2SetFMUstate failed: {self.last_message()}")
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self._fn["fmi2FreeFMUstate"](self._comp, ctypes.byref(state))

@@ -1,0 +1,354 @@
+"""Orchestration JSON: schema validation, overrides, FMU resolution, port expansion.
+
+Every error names the file and the JSON path and says what was expected, e.g.
+``quarter.json: connections[3].to: 'strut.top.z.F' is not an input of 'strut'; its inputs are …``.
+"""
+from __future__ import annotations
+
+import copy
+import fnmatch
+import json
+import math
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+
+import jsonschema
+
+from cosim import fmubuild
+from cosim.errors import CosimError
+from cosim.fmu import FmuInfo
+
+ALGORITHMS = ("jacobi", "gauss-seidel")
+
+
+@dataclass
+class Connection:
+    """One scalar connection: the sum of ``sources`` outputs drives input ``target``."""
+
+    sources: list[str]  # "instance.variable"
+    target: str
+    where: str  # JSON path it came from
+
+
+@dataclass
+class TrackInput:
+    target: str  # "instance.variable"
+    column: str
+    offset: float
+    quantity: str  # "x" value, "v" rate (speed·slope)
+    where: str
+
+
+@dataclass
+class Orchestration:
+    path: Path
+    raw: dict
+    instances: dict[str, dict]
+    start_time: float
+    stop_time: float
+    step_size: float
+    algorithm: str
+    extrapolation: int
+    order: list[str] | None
+    solve_initial_loops: bool
+    track: dict | None
+    log_patterns: list[str]
+    decimation: int
+    fmus: dict[str, FmuInfo] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
+    track_inputs: list[TrackInput] = field(default_factory=list)
+
+    @property
+    def description(self) -> str:
+        return self.raw.get("description", "")
+
+    def parameters(self, instance: str) -> dict:
+        return self.instances[instance].get("parameters", {})
+
+    def logged(self, signal: str) -> bool:
+        return any(fnmatch.fnmatchcase(signal, p) for p in self.log_patterns)
+
+
+def _schema() -> dict:
+    return json.loads(files("cosim.schema").joinpath("orchestration.schema.json").read_text())
+
+
+def json_path(parts) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(top level)"
+
+
+def _schema_message(err: jsonschema.ValidationError) -> str:
+    where = json_path(err.absolute_path)
+    if err.validator == "additionalProperties":
+        allowed = sorted(err.schema.get("properties", {}))
+        extra = sorted(set(err.instance) - set(allowed)) if isinstance(err.instance, dict) else []
+        return f"{where}: unknown key(s) {', '.join(map(repr, extra))}; expected one of {', '.join(allowed)}"
+    if err.validator == "required":
+        return f"{where}: {err.message}"
+    if err.validator == "enum":
+        return f"{where}: {err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
+    if err.validator == "oneOf" and err.context:
+        best = min(err.context, key=lambda e: len(e.absolute_path))
+        return f"{where}: {best.message}"
+    return f"{where}: {err.message}"
+
+
+def parse_value(text: str):
+    """Value of a ``--set`` override: number, true/false, or string."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
+         algorithm: str | None = None, extrapolation: int | None = None) -> Orchestration:
+    """Read, override and validate an orchestration; resolve its FMUs and connections."""
+    path = Path(path)
+    if not path.exists():
+        raise CosimError(f"orchestration file {path} does not exist")
+    try:
+        raw = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    raw = copy.deepcopy(raw)
+    errors = sorted(jsonschema.Draft202012Validator(_schema()).iter_errors(raw),
+                    key=lambda e: (len(list(e.absolute_path)), str(list(e.absolute_path))))
+    if errors:
+        raise CosimError(f"{path}: {_schema_message(errors[0])}")
+
+    for s in sets:
+        if "=" not in s or "." not in s.split("=", 1)[0]:
+            raise CosimError(f"--set {s!r}: expected INSTANCE.PARAM=VALUE")
+        target, value = s.split("=", 1)
+        inst, param = target.split(".", 1)
+        if inst not in raw["instances"]:
+            raise CosimError(f"--set {s!r}: no instance {inst!r}; instances are {', '.join(raw['instances'])}")
+        raw["instances"][inst].setdefault("parameters", {})[param] = parse_value(value)
+    if stop_time is not None:
+        raw["stop_time"] = stop_time
+    if step_size is not None:
+        raw["step_size"] = step_size
+    alg = raw.get("algorithm", "gauss-seidel")
+    alg = {"name": alg} if isinstance(alg, str) else dict(alg)
+    if algorithm is not None:
+        if algorithm not in ALGORITHMS:
+            raise CosimError(f"--algorithm {algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
+        alg["name"] = algorithm
+    if extrapolation is not None:
+        if extrapolation not in (0, 1, 2):
+            raise CosimError(f"--extrapolation {extrapolation}: expected 0, 1 or 2")
+        alg["extrapolation"] = extrapolation
+    raw["algorithm"] = alg
+
+    start = float(raw.get("start_time", 0.0))
+    stop, h = float(raw["stop_time"]), float(raw["step_size"])
+    for key, val in (("start_time", start), ("stop_time", stop), ("step_size", h)):
+        if not math.isfinite(val):
+            raise CosimError(f"{path}: {key}: expected a finite number, got {val}")
+    if h <= 0.0:
+        raise CosimError(f"{path}: step_size: expected a step > 0 s, got {h}")
+    if stop <= start:
+        raise CosimError(f"{path}: stop_time: expected a stop time after start_time {start} s, got {stop}")
+    log = raw.get("log", {})
+    orch = Orchestration(path=path, raw=raw, instances=raw["instances"], start_time=start, stop_time=stop,
+                         step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),
+                         order=alg.get("order"), solve_initial_loops=bool(alg.get("solve_initial_loops", True)),
+                         track=raw.get("track"), log_patterns=log.get("signals", ["*"]),
+                         decimation=int(log.get("decimation", 1)))
+    _resolve_fmus(orch)
+    _check_parameters(orch, sets)
+    _expand_connections(orch)
+    _resolve_track(orch)
+    _check_order(orch)
+    return orch
+
+
+def fmu_path(orch: Orchestration, instance: str) -> Path:
+    ref = orch.instances[instance]["fmu"]
+    if ref.endswith(".fmu"):
+        p = Path(ref)
+        return p if p.is_absolute() else (orch.path.parent / p)
+    if ref not in fmubuild.BUILTINS:
+        raise CosimError(f"{orch.path}: instances.{instance}.fmu: unknown FMU {ref!r}; expected a .fmu file "
+                         f"or a built-in FMU ({', '.join(fmubuild.BUILTINS)})")
+    return fmubuild.builtin_fmu(ref)
+
+
+def _resolve_fmus(orch: Orchestration) -> None:
+    infos: dict[Path, FmuInfo] = {}
+    for name in orch.instances:
+        p = fmu_path(orch, name)
+        if not p.exists():
+            raise CosimError(f"{orch.path}: instances.{name}.fmu: FMU file {p} does not exist")
+        if p not in infos:
+            try:
+                infos[p] = FmuInfo.read(p)
+            except CosimError as e:
+                raise CosimError(f"{orch.path}: instances.{name}.fmu: {e}") from None
+        orch.fmus[name] = infos[p]
+
+
+_PY_TYPES = {"Real": (int, float), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
+
+
+def _check_parameters(orch: Orchestration, sets) -> None:
+    for inst, spec in orch.instances.items():
+        info = orch.fmus[inst]
+        settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")
+                    and v.variability != "constant"]
+        for pname, value in spec.get("parameters", {}).items():
+            where = f"instances.{inst}.parameters.{pname}"
+            from_cli = any(s.split("=", 1)[0] == f"{inst}.{pname}" for s in sets)
+            prefix = f"--set {inst}.{pname}" if from_cli else f"{orch.path}: {where}"
+            if pname not in info.variables or pname not in settable:
+                raise CosimError(f"{prefix}: {inst!r} has no parameter {pname!r}; its parameters are "
+                                 f"{', '.join(n for n in settable if info.variables[n].causality == 'parameter')}")
+            vtype = info.variables[pname].type
+            ok = isinstance(value, _PY_TYPES[vtype]) and not (vtype != "Boolean" and isinstance(value, bool))
+            if not ok:
+                raise CosimError(f"{prefix}: expected a {vtype} value, got {value!r}")
+
+
+def _split(ref: str, orch: Orchestration, where: str) -> tuple[str, str]:
+    if "." not in ref:
+        raise CosimError(f"{orch.path}: {where}: {ref!r} should be 'instance.variable' or 'instance.port.axis'")
+    inst, rest = ref.split(".", 1)
+    if inst not in orch.instances:
+        raise CosimError(f"{orch.path}: {where}: no instance {inst!r}; instances are {', '.join(orch.instances)}")
+    return inst, rest
+
+
+def _port_members(info: FmuInfo, port: str) -> dict[str, str]:
+    """suffix -> causality of the variables ``port.<suffix>`` (one level below the port)."""
+    out = {}
+    for n, v in info.variables.items():
+        if n.startswith(port + ".") and "." not in n[len(port) + 1:]:
+            out[n[len(port) + 1:]] = v.causality
+    return out
+
+
+def _expand_connections(orch: Orchestration) -> None:
+    driven: dict[str, str] = {}
+
+    def add(sources, target, where):
+        if target in driven:
+            raise CosimError(f"{orch.path}: {where}: input {target!r} is already driven by {driven[target]}; "
+                             f"an input takes one connection (give a list in 'from' to sum outputs)")
+        driven[target] = where
+        orch.connections.append(Connection(list(sources), target, where))
+
+    for i, c in enumerate(orch.raw["connections"]):
+        base = f"connections[{i}]"
+        srcs = c["from"] if isinstance(c["from"], list) else [c["from"]]
+        dst_inst, dst_var = _split(c["to"], orch, f"{base}.to")
+        dst_info = orch.fmus[dst_inst]
+        if len(srcs) == 1 and not isinstance(c["from"], list):
+            s_inst, s_var = _split(srcs[0], orch, f"{base}.from")
+            s_info = orch.fmus[s_inst]
+            if s_var not in s_info.variables and dst_var not in dst_info.variables:
+                _port_connection(orch, base, s_inst, s_var, dst_inst, dst_var, add)
+                continue
+        for j, src in enumerate(srcs):
+            w = f"{base}.from" + (f"[{j}]" if isinstance(c["from"], list) else "")
+            s_inst, s_var = _split(src, orch, w)
+            v = orch.fmus[s_inst].variables.get(s_var)
+            if v is None or v.causality != "output":
+                outs = orch.fmus[s_inst].names("output")
+                raise CosimError(f"{orch.path}: {w}: {src!r} is not an output of {s_inst!r}; "
+                                 f"its outputs are {', '.join(outs)}")
+        v = dst_info.variables.get(dst_var)
+        if v is None or v.causality != "input":
+            raise CosimError(f"{orch.path}: {base}.to: {c['to']!r} is not an input of {dst_inst!r}; "
+                             f"its inputs are {', '.join(dst_info.names('input'))}")
+        for j, src in enumerate(srcs):
+            s_inst, s_var = src.split(".", 1)
+            st = orch.fmus[s_inst].variables[s_var].type
+            if st != v.type or (len(srcs) > 1 and v.type != "Real"):
+                raise CosimError(f"{orch.path}: {base}: type mismatch: {src!r} is {st}, {c['to']!r} is {v.type}"
+                                 + (" (sums need Real)" if len(srcs) > 1 else ""))
+        add(srcs, c["to"], base)
+    orch._driven = driven  # used by the track resolution
+
+
+def _port_connection(orch, base, a_inst, a_port, b_inst, b_port, add):
+    a = _port_members(orch.fmus[a_inst], a_port)
+    b = _port_members(orch.fmus[b_inst], b_port)
+    if not a:
+        raise CosimError(f"{orch.path}: {base}.from: {a_inst}.{a_port!r} is neither a variable nor a port of "
+                         f"{a_inst!r}; its ports are {', '.join(_ports(orch.fmus[a_inst])) or 'none'}")
+    if not b:
+        raise CosimError(f"{orch.path}: {base}.to: {b_inst}.{b_port!r} is neither a variable nor a port of "
+                         f"{b_inst!r}; its ports are {', '.join(_ports(orch.fmus[b_inst])) or 'none'}")
+    made = 0
+    for q in sorted(set(a) & set(b)):
+        if a[q] == "output" and b[q] == "input":
+            add([f"{a_inst}.{a_port}.{q}"], f"{b_inst}.{b_port}.{q}", base)
+            made += 1
+        elif b[q] == "output" and a[q] == "input":
+            add([f"{b_inst}.{b_port}.{q}"], f"{a_inst}.{a_port}.{q}", base)
+            made += 1
+    if not made:
+        raise CosimError(f"{orch.path}: {base}: ports {a_inst}.{a_port} and {b_inst}.{b_port} have no "
+                         f"output/input pair in common")
+
+
+def _ports(info: FmuInfo) -> list[str]:
+    return sorted({n.rsplit(".", 1)[0] for n in info.variables if n.count(".") >= 2})
+
+
+def _resolve_track(orch: Orchestration) -> None:
+    if not orch.track:
+        return
+    t = orch.track
+    for i, item in enumerate(t["inputs"]):
+        where = f"track.inputs[{i}].to"
+        inst, var = _split(item["to"], orch, where)
+        info = orch.fmus[inst]
+        col, off = item.get("column", "z"), float(item.get("offset", 0.0))
+        if var in info.variables:
+            targets = [(var, "x")]
+        else:
+            members = _port_members(info, var)
+            targets = [(f"{var}.{q}", q) for q in ("x", "v") if members.get(q) == "input"]
+            if not targets:
+                raise CosimError(f"{orch.path}: {where}: {item['to']!r} is neither an input nor a port with "
+                                 f".x/.v inputs of {inst!r}; its inputs are {', '.join(info.names('input'))}")
+        for name, q in targets:
+            full = f"{inst}.{name}"
+            v = info.variables[name]
+            if v.causality != "input" or v.type != "Real":
+                raise CosimError(f"{orch.path}: {where}: {full!r} is not a Real input of {inst!r}; "
+                                 f"its inputs are {', '.join(info.names('input'))}")
+            if full in orch._driven:
+                raise CosimError(f"{orch.path}: {where}: input {full!r} is already driven by {orch._driven[full]}")
+            orch._driven[full] = where
+            orch.track_inputs.append(TrackInput(full, col, off, q, where))
+
+
+def _check_order(orch: Orchestration) -> None:
+    if orch.order is None:
+        return
+    missing = [n for n in orch.instances if n not in orch.order]
+    unknown = [n for n in orch.order if n not in orch.instances]
+    if unknown or missing or len(set(orch.order)) != len(orch.order):
+        raise CosimError(f"{orch.path}: algorithm.order: expected each instance once "
+                         f"({', '.join(orch.instances)}); unknown {unknown}, missing {missing}")
+
+
+def track_file(orch: Orchestration) -> Path | None:
+    if not orch.track:
+        return None
+    p = Path(orch.track["file"])
+    return p if p.is_absolute() else orch.path.parent / p

@@ -1,0 +1,139 @@
+"""One run: load the orchestration, instantiate the FMUs, step them, log to MCAP."""
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import cosim
+from cosim import orchestration as _orch
+from cosim import track as _track
+from cosim.errors import CosimError, SimulationStopped
+from cosim.fmu import FmuInstance
+from cosim.log import McapLog
+from cosim.master import Master, RunStats
+
+
+@dataclass
+class RunResult:
+    orchestration: _orch.Orchestration
+    stats: RunStats
+    log_path: Path | None
+    error: str | None = None
+
+
+def _versions() -> dict:
+    import fmpy
+    import mcap
+    import pythonfmu
+    import scipy
+
+    return {"cosim": cosim.__version__, "python": platform.python_version(), "fmpy": fmpy.__version__,
+            "pythonfmu": pythonfmu.__version__, "mcap": getattr(mcap, "__version__", "?"),
+            "numpy": np.__version__, "scipy": scipy.__version__}
+
+
+def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None, algorithm=None,
+             extrapolation=None, log: bool = True) -> RunResult:
+    """Run an orchestration (a path or a loaded :class:`Orchestration`); log to ``output``.
+
+    Returns a :class:`RunResult`; raises :class:`CosimError` for bad input.  When the run
+    stops early (non-finite signal, FMU failure) the log is closed and readable and the
+    :class:`SimulationStopped` error is raised after it.
+    """
+    orch = orchestration if isinstance(orchestration, _orch.Orchestration) else _orch.load(
+        orchestration, sets=sets, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
+        extrapolation=extrapolation)
+    source = None
+    if orch.track:
+        tpath = _orch.track_file(orch)
+        try:
+            tr = _track.read(tpath)
+        except CosimError as e:
+            raise CosimError(f"{orch.path}: track.file: {e}") from None
+        source = _track.TrackSource(tr, orch.track["speed"], orch.track.get("start_distance", 0.0),
+                                    orch.track_inputs)
+        source.check_covers(orch.start_time, orch.stop_time, f"{orch.path}: track")
+
+    instances: dict[str, FmuInstance] = {}
+    logger = None
+    try:
+        for name in orch.instances:
+            fmu = FmuInstance(name, orch.fmus[name])
+            fmu.instantiate()
+            instances[name] = fmu
+            for pname, value in orch.parameters(name).items():
+                fmu.set_parameter(pname, value)
+            fmu.setup(orch.start_time, orch.stop_time)
+        for fmu in instances.values():
+            fmu.enter_initialization()
+        for fmu in instances.values():
+            fmu.exit_initialization()
+        master = Master(orch, instances, source)
+        if log:
+            out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
+            attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
+            if source is not None:
+                attachments[f"track/{source.track.path.name}"] = source.track.path.read_bytes()
+            seen = set()
+            for name, info in orch.fmus.items():
+                if info.path not in seen:
+                    seen.add(info.path)
+                    attachments[f"fmu/{info.path.stem}/modelDescription.xml"] = info.model_description_xml
+            meta = {"versions": _versions(),
+                    "orchestration": str(orch.path),
+                    "description": orch.description,
+                    "fmus": {n: {"file": str(i.path), "guid": i.guid, "model": i.model_name}
+                             for n, i in orch.fmus.items()},
+                    "parameters": {n: orch.parameters(n) for n in orch.instances},
+                    "algorithm": {"name": orch.algorithm, "extrapolation": orch.extrapolation,
+                                  "step_size": orch.step_size, "order": master.schedule.gs_order,
+                                  "torn_inputs": master.schedule.torn},
+                    "seeds": (source.track.metadata.get("generator", "") if source else ""),
+                    "track": ({"file": str(source.track.path), "speed": source.speed} if source else {})}
+            logger = McapLog(out, master.log_groups(), meta, attachments)
+            master.logger = logger
+        try:
+            stats = master.run()
+        except SimulationStopped as e:
+            if logger is not None:
+                logger.close()
+            raise SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else "")) from None
+        if logger is not None:
+            logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
+                                        "max_loop_residual": stats.max_loop_residual})
+            logger.close()
+        return RunResult(orch, stats, logger.path if logger else None)
+    finally:
+        if logger is not None:
+            logger.close()
+        for fmu in instances.values():
+            fmu.terminate()
+
+
+def summary(result: RunResult) -> str:
+    """Human summary: the run, its coupling, and each output's min / max / RMS."""
+    from cosim.log import read
+
+    s, o = result.stats, result.orchestration
+    lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {o.algorithm} "
+             f"(extrapolation order {o.extrapolation}), {s.wall_time:.3f} s wall, "
+             f"{s.us_per_step:.1f} µs/step, real-time factor {s.real_time_factor:.1f}"]
+    if s.torn:
+        lines.append(f"algebraic loop(s) broken at {', '.join(s.torn)}: solved at the start "
+                     f"({s.initial_loop_iterations} Newton iteration(s)), predicted afterwards; "
+                     f"max loop residual {s.max_loop_residual:.3g} (see master.loop_residual; "
+                     f"the implicit master will iterate them)")
+    if result.log_path:
+        lines.append(f"log: {result.log_path}")
+        data = read(result.log_path)
+        outs = [n for n in data.signals if n.split(".", 1)[0] in o.fmus
+                and n.split(".", 1)[1] in o.fmus[n.split(".", 1)[0]].names("output")]
+        lines.append(f"{'signal':32s} {'min':>12s} {'max':>12s} {'rms':>12s}")
+        for n in outs:
+            x = data[n]
+            lines.append(f"{n:32s} {x.min():12.5g} {x.max():12.5g} {np.sqrt(np.mean(x * x)):12.5g}")
+    return "\n".join(lines)

@@ -1,0 +1,205 @@
+"""Track files, road profile generators and the distance-to-time track source.
+
+Track CSV format (``cosim track`` writes it; any tool may)::
+
+    # cosim track v1
+    # description: ISO 8608 class C road, 20 m/s
+    # generator: {"kind": "iso8608", "class": "C", "seed": 1, ...}
+    distance [m],z [m]
+    0.0,0.0
+    0.05,0.00012
+    ...
+
+Lines starting with ``#`` are comments (``# key: value`` lines are kept as
+metadata).  The first non-comment line is the header: ``name [unit]`` per
+column, the first column ``distance [m]``, non-decreasing (a repeated
+distance makes a jump; the value after the jump holds from that distance on).
+Profiles are linear between rows.  Further columns are profiles by name
+(``z`` vertical road height, and for rail later ``y``, ``cant`` …), in SI units.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError
+
+# ISO 8608 Gd(n0) class means at n0 = 0.1 cycle/m [m³] (the 001 paper's Table 1 quotes 4x smaller values)
+ISO8608_CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
+ISO8608_N0 = 0.1
+
+
+@dataclass
+class Track:
+    distance: np.ndarray
+    columns: dict[str, np.ndarray]
+    units: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, str] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def length(self) -> float:
+        return float(self.distance[-1] - self.distance[0])
+
+    def sample(self, column: str, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Value and slope d/ds of ``column`` at distances ``s`` (linear between rows)."""
+        d, z = self.distance, self.columns[column]
+        s = np.asarray(s, dtype=float)
+        i = np.clip(np.searchsorted(d, s, side="right") - 1, 0, len(d) - 2)
+        ds = d[i + 1] - d[i]
+        slope = np.where(ds > 0, (z[i + 1] - z[i]) / np.where(ds > 0, ds, 1.0), 0.0)
+        at_end = s >= d[-1]
+        value = np.where(at_end, z[-1], z[i] + slope * (s - d[i]))
+        return value, np.where(at_end, 0.0, slope)
+
+    def write(self, path, description: str = "", generator: dict | None = None) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(self.columns)
+        with open(path, "w") as f:
+            f.write("# cosim track v1\n")
+            if description:
+                f.write(f"# description: {description}\n")
+            if generator:
+                f.write(f"# generator: {json.dumps(generator)}\n")
+            f.write(",".join(["distance [m]"] + [f"{n} [{self.units.get(n, 'm')}]" for n in names]) + "\n")
+            data = np.column_stack([self.distance] + [self.columns[n] for n in names])
+            np.savetxt(f, data, delimiter=",", fmt="%.10g")
+        return path
+
+
+def read(path) -> Track:
+    """Read a track CSV; errors name the file and line."""
+    path = Path(path)
+    if not path.exists():
+        raise CosimError(f"track file {path} does not exist")
+    meta, header, rows = {}, None, []
+    with open(path) as f:
+        for lineno, line in enumerate(f, 1):
+            line = line.strip()
+            if not line:
+                continue
+            if line.startswith("#"):
+                if ":" in line:
+                    k, v = line[1:].split(":", 1)
+                    meta[k.strip()] = v.strip()
+                continue
+            if header is None:
+                header = [h.strip() for h in line.split(",")]
+                continue
+            try:
+                rows.append([float(x) for x in line.split(",")])
+            except ValueError:
+                raise CosimError(f"{path}:{lineno}: expected {len(header)} numbers, got {line[:60]!r}") from None
+            if len(rows[-1]) != len(header):
+                raise CosimError(f"{path}:{lineno}: expected {len(header)} values, got {len(rows[-1])}")
+    if header is None or len(rows) < 2:
+        raise CosimError(f"{path}: expected a header 'distance [m],z [m],...' and at least two rows")
+    names, units = [], {}
+    for h in header:
+        name, _, unit = h.partition("[")
+        names.append(name.strip())
+        units[name.strip()] = unit.rstrip("]").strip() or "m"
+    if names[0] != "distance":
+        raise CosimError(f"{path}: first column must be 'distance [m]', got {header[0]!r}")
+    data = np.array(rows)
+    d = data[:, 0]
+    if np.any(np.diff(d) < 0):
+        k = int(np.argmax(np.diff(d) < 0)) + 1
+        raise CosimError(f"{path}: distance must not decrease (row {k + 1}: {d[k]} after {d[k - 1]})")
+    if not np.all(np.isfinite(data)):
+        raise CosimError(f"{path}: contains NaN or Inf values")
+    return Track(d, {n: data[:, j + 1] for j, n in enumerate(names[1:])}, units, meta, path)
+
+
+# -- generators (distance domain) --------------------------------------------------
+
+def step(height: float = 0.1, at: float = 0.0, length: float = 1000.0) -> Track:
+    """A step of ``height`` [m] at distance ``at`` [m] (the height holds from ``at`` on)."""
+    if at <= 0.0:
+        return Track(np.array([0.0, length]), {"z": np.array([height, height])})
+    return Track(np.array([0.0, at, at, length]), {"z": np.array([0.0, 0.0, height, height])})
+
+
+def bump(height: float = 0.05, width: float = 2.0, at: float = 10.0, length: float = 200.0,
+         ds: float = 0.01) -> Track:
+    """A (1 − cos) bump of ``height`` [m] and ``width`` [m] starting at ``at`` [m]."""
+    s = np.unique(np.concatenate([np.arange(0.0, length + ds / 2, ds), [at, at + width, length]]))
+    z = np.where((s >= at) & (s <= at + width), 0.5 * height * (1 - np.cos(2 * np.pi * (s - at) / width)), 0.0)
+    return Track(s, {"z": z})
+
+
+def sine(amplitude: float = 0.02, wavelength: float = 10.0, length: float = 500.0, ds: float | None = None) -> Track:
+    """z = amplitude · sin(2π s / wavelength)."""
+    ds = ds or wavelength / 200.0
+    s = np.arange(0.0, length + ds / 2, ds)
+    return Track(s, {"z": amplitude * np.sin(2 * np.pi * s / wavelength)})
+
+
+def iso8608(road_class: str | None = "C", G: float | None = None, length: float = 2000.0, ds: float = 0.05,
+            n_min: float = 0.011, n_max: float = 2.83, waviness: float = 2.0, seed: int = 1) -> Track:
+    """ISO 8608 random road: Gd(n) = G·(n/n0)^-w, n0 = 0.1 cycle/m, synthesised as a sum of
+    cosines with amplitudes sqrt(2·Gd(n_j)·Δn) and uniformly random phases (seeded).
+
+    ``G`` [m³] overrides ``road_class``; frequencies n_j = j/length lie in [n_min, n_max]
+    cycle/m, so the track holds each component over whole periods (RMS exact over its length).
+    """
+    if G is None:
+        if road_class not in ISO8608_CLASSES:
+            raise CosimError(f"ISO 8608 class {road_class!r}: expected one of {', '.join(ISO8608_CLASSES)}")
+        G = ISO8608_CLASSES[road_class]
+    n_samples = int(round(length / ds))
+    if n_max > 0.5 / ds:
+        raise CosimError(f"n_max {n_max} cycle/m is above the Nyquist limit {0.5 / ds:g} of ds = {ds} m")
+    dn = 1.0 / length
+    j = np.arange(n_samples // 2 + 1)
+    n = j * dn
+    band = (n >= n_min) & (n <= n_max)
+    amp = np.zeros(len(j))
+    amp[band] = np.sqrt(2.0 * G * (n[band] / ISO8608_N0) ** (-waviness) * dn)
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0.0, 2 * np.pi, len(j))
+    spectrum = 0.5 * n_samples * amp * np.exp(1j * phase)
+    z = np.fft.irfft(spectrum, n_samples)
+    s = np.arange(n_samples + 1) * ds
+    return Track(s, {"z": np.append(z, z[0])})
+
+
+def psd_iso8608(n, G: float, waviness: float = 2.0) -> np.ndarray:
+    """One-sided displacement PSD Gd(n) [m³] at spatial frequency n [cycle/m]."""
+    return G * (np.asarray(n) / ISO8608_N0) ** (-waviness)
+
+
+class TrackSource:
+    """Samples a track at each consumer's own distance s = start + offset + speed·t."""
+
+    def __init__(self, track: Track, speed: float, start_distance: float, inputs):
+        self.track, self.speed, self.start = track, float(speed), float(start_distance)
+        self.inputs = list(inputs)
+        for i, item in enumerate(self.inputs):
+            if item.column not in track.columns:
+                raise CosimError(f"{item.where.rsplit('.', 1)[0]}.column: track {track.path} has no column "
+                                 f"{item.column!r}; its columns are {', '.join(track.columns)}")
+
+    def check_covers(self, t0: float, t1: float, where: str) -> None:
+        d0, d1 = self.track.distance[0], self.track.distance[-1]
+        for item in self.inputs:
+            a = self.start + item.offset + self.speed * t0
+            b = self.start + item.offset + self.speed * t1
+            lo, hi = min(a, b), max(a, b)
+            if lo < d0 - 1e-9 or hi > d1 + 1e-9:
+                raise CosimError(f"{where}: track {self.track.path} covers {d0:g}–{d1:g} m but "
+                                 f"{item.target} needs {lo:g}–{hi:g} m (speed {self.speed:g} m/s, "
+                                 f"offset {item.offset:g} m, {t0:g}–{t1:g} s)")
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """Array (len(t), n_inputs) of the inputs' values at times ``t`` [s]."""
+        t = np.asarray(t, dtype=float)
+        out = np.empty((len(t), len(self.inputs)))
+        for k, item in enumerate(self.inputs):
+            z, slope = self.track.sample(item.column, self.start + item.offset + self.speed * t)
+            out[:, k] = z if item.quantity == "x" else self.speed * slope
+        return out
