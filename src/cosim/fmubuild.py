@@ -33,8 +33,10 @@ BUILD_FORMAT = 1
 
 
 def sources_dir() -> Path:
-    """Folder holding the FMU scripts and the kernel (the repository's ``fmus/``)."""
-    return Path(str(importlib.resources.files("cosim.fmu_sources")))
+    """Folder holding the FMU scripts and the kernel: ``$COSIM_FMU_SOURCES`` or the
+    package's copy of the repository's ``fmus/``."""
+    env = os.environ.get("COSIM_FMU_SOURCES")
+    return Path(env) if env else Path(str(importlib.resources.files("cosim.fmu_sources")))
 
 
 def cache_dir() -> Path:

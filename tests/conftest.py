@@ -1,0 +1,29 @@
+"""Test set-up: a fresh FMU cache per test session, so every run builds real FMUs."""
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+_CACHE = tempfile.mkdtemp(prefix="cosim_test_fmus_")
+os.environ["COSIM_FMU_CACHE"] = _CACHE
+
+ROOT = Path(__file__).resolve().parents[1]
+ORCH = ROOT / "orchestrations"
+
+
+@pytest.fixture(scope="session")
+def built_fmus():
+    """The built-in FMUs, built once for the session with pythonfmu."""
+    from cosim import fmubuild
+
+    return fmubuild.build()
+
+
+def cosim_cli(*args, cwd=None):
+    """Run the real command line in a subprocess; returns CompletedProcess."""
+    import subprocess
+
+    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=dict(os.environ))

@@ -1,0 +1,128 @@
+"""Monolithic quarter-car references, written from the papers' equations with scipy.
+
+Independent of cosim's network kernel and masters: the equations of motion are
+assembled here by hand (001 paper eqs. 5-6 with an inerter in the mass matrix;
+004 paper eqs. 4-6 for the damper-inerter series branch) and solved exactly
+(matrix exponential for the linear cases) or with tight-tolerance ODE
+integration and event location (the switching skyhook damper).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+
+def parallel(ms, mu, k, c, b, kt, z_road, t):
+    """S1/S2 quarter car, road step z_road at t = 0: returns body acceleration and deflection at ``t``.
+
+    State (x_s, x_u, v_s, v_u); M = [[ms+b, -b], [-b, mu+b]].
+    """
+    M = np.array([[ms + b, -b], [-b, mu + b]])
+    K = np.array([[k, -k], [-k, k + kt]])
+    C = np.array([[c, -c], [-c, c]])
+    Mi = np.linalg.inv(M)
+    A = np.zeros((5, 5))  # last state is the constant road height
+    A[0:2, 2:4] = np.eye(2)
+    A[2:4, 0:2] = -Mi @ K
+    A[2:4, 2:4] = -Mi @ C
+    A[2:4, 4] = Mi @ np.array([0.0, kt])
+    x0 = np.array([0, 0, 0, 0, z_road], dtype=float)
+    h = t[1] - t[0]
+    Phi = expm(A * h)
+    X = np.empty((len(t), 5))
+    X[0] = x0
+    for n in range(1, len(t)):
+        X[n] = Phi @ X[n - 1]
+    acc = (A @ X.T).T[:, 2]
+    return acc, X[:, 0] - X[:, 1]
+
+
+def series(ms, mu, k, c, b, kt, z_road, t):
+    """Spring k parallel to damper c in series with inerter b (004 Fig. 6), road step z_road at t = 0.
+
+    State (x_s, x_u, v_s, v_u, v_p): the massless node p between damper and inerter obeys
+    c (v_s - v_p) = b (a_p - a_u).
+    """
+    A = np.zeros((6, 6))
+    # x_s' = v_s, x_u' = v_u
+    A[0, 2] = A[1, 3] = 1.0
+    # ms a_s = -k (x_s - x_u) - c (v_s - v_p)
+    A[2, :] = np.array([-k, k, -c, 0, c, 0]) / ms
+    # mu a_u = k (x_s - x_u) + c (v_s - v_p) + kt (z - x_u)
+    A[3, :] = np.array([k, -k - kt, c, 0, -c, kt]) / mu
+    # a_p = a_u + c (v_s - v_p) / b
+    A[4, :] = A[3, :] + np.array([0, 0, c, 0, -c, 0]) / b
+    x0 = np.array([0, 0, 0, 0, 0, z_road], dtype=float)
+    Phi = expm(A * (t[1] - t[0]))
+    X = np.empty((len(t), 6))
+    X[0] = x0
+    for n in range(1, len(t)):
+        X[n] = Phi @ X[n - 1]
+    acc = (A @ X.T).T[:, 2]
+    return acc, X[:, 0] - X[:, 1]
+
+
+def skyhook(ms, mu, k, c_max, c_min, b, kt, z_road, t):
+    """Two-state skyhook (001 eq. 7) with a parallel inerter; switching located by events."""
+    M = np.array([[ms + b, -b], [-b, mu + b]])
+    Mi = np.linalg.inv(M)
+
+    def rhs(_, y, c):
+        xs, xu, vs, vu = y
+        f_s = -k * (xs - xu) - c * (vs - vu)
+        f = np.array([f_s, -f_s + kt * (z_road - xu)])
+        a = Mi @ f
+        return [vs, vu, a[0], a[1]]
+
+    def mode(y):
+        return c_max if y[2] * (y[2] - y[3]) > 0 else c_min
+
+    def ev_vs(_, y, c):
+        return y[2]
+
+    def ev_rel(_, y, c):
+        return y[2] - y[3]
+
+    ev_vs.terminal = ev_rel.terminal = True
+    y = np.zeros(4)
+    t0 = t[0]
+    # at t = 0+ the velocities are zero: the accelerations decide the sign of v_s (v_s - v_u)
+    a0 = np.array(rhs(0, y, c_min))[2:]
+    c = c_max if a0[0] * (a0[0] - a0[1]) > 0 else c_min
+    pieces = []
+    for _ in range(100000):
+        sol = solve_ivp(rhs, (t0, t[-1]), y, args=(c,), events=(ev_vs, ev_rel), dense_output=True,
+                        rtol=1e-10, atol=1e-12, max_step=1e-3, method="DOP853")
+        pieces.append((sol.t[0], sol.t[-1], sol.sol, c))
+        if sol.status != 1:
+            break
+        t_ev = sol.t[-1]
+        y_ev = sol.sol(t_ev)
+        # just past the switching surface: the new mode, then restart off the surface
+        delta = 1e-9
+        y_probe = y_ev + delta * np.array(rhs(t_ev, y_ev, c))
+        c = mode(y_probe)
+        y = y_ev + delta * np.array(rhs(t_ev, y_ev, c))
+        t0 = t_ev + delta
+    Y = np.empty((len(t), 4))
+    acc = np.empty(len(t))
+    for n, tn in enumerate(t):
+        for a, b_, f, cc in pieces:
+            if a - 1e-9 <= tn <= b_ + 1e-9:
+                Y[n] = f(min(max(tn, a), b_))
+                break
+        acc[n] = rhs(tn, Y[n], mode(Y[n]))[2]
+    return acc, Y[:, 0] - Y[:, 1]
+
+
+def transfer_acc_road(ms, mu, k, c, b, kt, omega):
+    """Body acceleration per unit road displacement, S1/S2 quarter car, at ω [rad/s]."""
+    H = np.empty(len(omega), dtype=complex)
+    for i, w in enumerate(omega):
+        s = 1j * w
+        Z = np.array([[ms * s**2 + (b * s**2 + c * s + k), -(b * s**2 + c * s + k)],
+                      [-(b * s**2 + c * s + k), mu * s**2 + (b * s**2 + c * s + k) + kt]])
+        X = np.linalg.solve(Z, np.array([0.0, kt]))
+        H[i] = s**2 * X[0]
+    return H
