@@ -86,9 +86,17 @@ def _cmd_flagship(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes in one line, like every other user error."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cosim", description="Co-simulation of vehicles with inerter suspensions")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="cosim", description="Co-simulation of vehicles with inerter suspensions")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     b = sub.add_parser("build-fmus", help="build the built-in FMUs into the cache (only what is missing or stale)")
     b.add_argument("names", nargs="*", help="mass, strut, tyre (default: all)")

@@ -41,10 +41,13 @@ def _field(name: str, taken: set) -> str:
 def ros2msg_schema(groups: dict[str, list[str]]) -> tuple[str, dict[str, dict[str, str]]]:
     """Schema text for ``{instance: [variables]}`` and the field name of each variable."""
     top, sub, fields = ["float64 time"], [], {}
-    taken_inst = {"time"}
+    taken_inst, types = {"time"}, set()
     for inst, names in groups.items():
         f_inst = _field(inst, taken_inst)
-        typ = "I_" + f_inst
+        typ = "Instance" + "".join(part.capitalize() for part in f_inst.split("_"))
+        while typ in types:
+            typ += "X"
+        types.add(typ)
         top.append(f"{typ} {f_inst}")
         taken, fields[inst] = set(), {}
         lines = []
@@ -125,7 +128,8 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
     import fnmatch
 
     from mcap.exceptions import McapError
-    from mcap.reader import NonSeekingReader, make_reader
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader
     from mcap.records import Attachment, Channel, Message, Metadata
 
     from cosim.errors import CosimError
@@ -158,7 +162,7 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
             names, rows, meta = None, [], {}
             f.seek(0)
             try:
-                for rec in NonSeekingReader(f, validate_crcs=False).records:
+                for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
                     if isinstance(rec, Channel) and rec.topic == TOPIC:
                         names, channel_id = json.loads(rec.metadata["signals"]), rec.id
                     elif isinstance(rec, Message) and rec.channel_id == channel_id:

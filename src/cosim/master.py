@@ -298,6 +298,10 @@ class Master:
 
     # -- run ---------------------------------------------------------------------------
     def run(self, progress=None) -> RunStats:
+        with np.errstate(all="ignore"):  # non-finite values are detected and reported by the loop
+            return self._run(progress)
+
+    def _run(self, progress=None) -> RunStats:
         orch = self.orch
         t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
         n_steps = int(math.floor((t1 - t0) / h + 1e-9))

@@ -260,18 +260,20 @@ def _expand_connections(orch: Orchestration) -> None:
             if s_var not in s_info.variables and dst_var not in dst_info.variables:
                 _port_connection(orch, base, s_inst, s_var, dst_inst, dst_var, add)
                 continue
-        for j, src in enumerate(srcs):
-            w = f"{base}.from" + (f"[{j}]" if isinstance(c["from"], list) else "")
-            s_inst, s_var = _split(src, orch, w)
-            v = orch.fmus[s_inst].variables.get(s_var)
-            if v is None or v.causality != "output":
-                outs = orch.fmus[s_inst].names("output")
-                raise CosimError(f"{orch.path}: {w}: {src!r} is not an output of {s_inst!r}; "
-                                 f"its outputs are {', '.join(outs)}")
         v = dst_info.variables.get(dst_var)
         if v is None or v.causality != "input":
             raise CosimError(f"{orch.path}: {base}.to: {c['to']!r} is not an input of {dst_inst!r}; "
                              f"its inputs are {', '.join(dst_info.names('input'))}")
+        for j, src in enumerate(srcs):
+            w = f"{base}.from" + (f"[{j}]" if isinstance(c["from"], list) else "")
+            s_inst, s_var = _split(src, orch, w)
+            sv = orch.fmus[s_inst].variables.get(s_var)
+            if sv is None or sv.causality != "output":
+                outs = orch.fmus[s_inst].names("output")
+                hint = " (a whole port connects only to a port)" if sv is None and \
+                    _port_members(orch.fmus[s_inst], s_var) else ""
+                raise CosimError(f"{orch.path}: {w}: {src!r} is not an output of {s_inst!r}{hint}; "
+                                 f"its outputs are {', '.join(outs)}")
         for j, src in enumerate(srcs):
             s_inst, s_var = src.split(".", 1)
             st = orch.fmus[s_inst].variables[s_var].type
