@@ -339,13 +339,27 @@ class Master:
             stats.initial_loop_iterations = self._solve_initial_loops()
         else:
             self._evaluate(self.ops_init)
+        tear_slots = list(range(tear0, tear0 + nt))
+        tear_srcs = [[int(x) for x in [self.tear_src[k]] + [s for kk, s in self.tear_sums if kk == k]]
+                     for k in range(nt)]
+        item = buf.item
         if nt:
-            th1 = self._implied_tears()
-            th2 = th1.copy()
+            th1 = [sum(item(x) for x in srcs) for srcs in tear_srcs]
+            th2 = list(th1)
             buf[tear0:tear0 + nt] = th1
             self._evaluate(self.ops_init)
-        u1 = buf[in_slots]
-        u2 = u1.copy()
+        # input history as a ring of rows (u_n, u_{n-1}, u_{n-2}) and the weights rotated with it
+        nin = len(in_slots)
+        hist = np.empty((3, nin))
+        hist[:] = buf[in_slots]
+        wrot = np.empty((3, 3, nin))
+        for r in range(3):
+            wrot[r, r], wrot[r, (r - 1) % 3], wrot[r, (r - 2) % 3] = w0, w1, w2
+        tmp = np.empty((3, nin))
+        rows = [hist[0], hist[1], hist[2]]
+        hist_flat = hist.reshape(-1)
+        # small systems: one dense product is cheaper than multiply + reduce (numpy call overhead)
+        dense = [np.hstack([np.diag(wrot[r, j]) for j in range(3)]) for r in range(3)] if nin <= 64 else None
         self._check_finite(t0)
         if logger is not None:
             logger.write(t0, buf[:log_end] if log_idx is None else buf[log_idx])
@@ -354,31 +368,38 @@ class Master:
         steps = []
         for i in names_order:
             s = self.step_ops[i]
-            steps.append((s["comp"], s["set"], s["step"], s["sb"], s.get("fresh_end"), s.get("fresh_mid"),
-                          s.get("prelim"), s["get"]))
+            fe, fm = s.get("fresh_end"), s.get("fresh_mid")
+            steps.append((s["comp"], s["set"], s["step"], s["sb"],
+                          fe if fe is not None and len(fe[0]) else None,
+                          fm if fm is not None and len(fm[0]) else None, s.get("prelim"), s["get"]))
         ops = self.ops_step
         max_res = 0.0
         set_before_step = gs or order > 0
+        extrapolate = order > 0
         t = t0
+        dot, multiply, add_reduce = np.dot, np.multiply, np.add.reduce
         wall0 = _time.perf_counter()
         for n in range(n_steps):
-            # inputs for the step t -> t + h
-            u0 = buf[in_slots]
-            if order == 0:
-                xin[:] = u0
-            elif order == 1:
-                np.add(w0 * u0, w1 * u1, out=xin)
-            else:
-                np.add(w0 * u0 + w1 * u1, w2 * u2, out=xin)
-            if ntr and order > 0:
-                xin[track_pos] = tr_step[n]
-            u2, u1 = u1, u0
+            # inputs for the step t -> t + h (Jacobi with hold keeps what the evaluation set)
+            if set_before_step:
+                r = n % 3
+                u0 = rows[r]
+                u0[:] = buf[in_slots]
+                if extrapolate:
+                    if dense is not None:
+                        dot(dense[r], hist_flat, out=xin)
+                    else:
+                        multiply(wrot[r], hist, out=tmp)
+                        add_reduce(tmp, axis=0, out=xin)
+                    if ntr:
+                        xin[track_pos] = tr_step[n]
+                else:
+                    xin[:] = u0
             for comp, f_set, f_step, sb, f_end, f_mid, prelim, f_get in steps:
-                if gs:
-                    if f_end is not None and len(f_end[0]):
-                        xin[f_end[0]] = buf[f_end[1]]
-                    if f_mid is not None and len(f_mid[0]):
-                        xin[f_mid[0]] = buf[f_mid[1]] if order == 0 else 0.5 * (u0[f_mid[0]] + buf[f_mid[1]])
+                if f_end is not None:
+                    xin[f_end[0]] = buf[f_end[1]]
+                if f_mid is not None:
+                    xin[f_mid[0]] = buf[f_mid[1]] if order == 0 else 0.5 * (u0[f_mid[0]] + buf[f_mid[1]])
                 if set_before_step and sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
                     self._fmu_failed(comp, "fmi2SetReal")
                 if f_step(comp, t, h, 1) > 1:
@@ -391,17 +412,19 @@ class Master:
             if ntr:
                 buf[tr0:tr0 + ntr] = tr_at[n + 1]
             if nt:
-                pred = th1 if order == 0 else 2.0 * th1 - th2  # linear at most: quadratic amplifies the loop
-                buf[tear0:tear0 + nt] = pred
+                # torn inputs: linear prediction at most (a quadratic one amplifies the loop gain 7x, not 3x)
+                pred = th1 if order == 0 else [2.0 * a - b for a, b in zip(th1, th2)]
+                for k in range(nt):
+                    buf[tear_slots[k]] = pred[k]
             self._evaluate(ops)
             if nt:
-                th2, th1 = th1, self._implied_tears()
-                d = th1 - pred
-                res = max(-float(d.min()), float(d.max()))
+                th2 = th1
+                th1 = [sum(item(x) for x in srcs) for srcs in tear_srcs]
+                res = max(abs(a - b) for a, b in zip(th1, pred))
                 buf[self.slot_residual] = res
                 if res > max_res:
                     max_res = res
-            s = float(buf.sum())
+            s = buf.dot(buf)  # NaN or Inf anywhere makes it non-finite (overflow is re-checked)
             if s - s != 0.0:
                 self._check_finite(t)
             if logger is not None and (n + 1) % dec == 0:
