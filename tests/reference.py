@@ -27,15 +27,17 @@ def parallel(ms, mu, k, c, b, kt, z_road, t):
     A[2:4, 0:2] = -Mi @ K
     A[2:4, 2:4] = -Mi @ C
     A[2:4, 4] = Mi @ np.array([0.0, kt])
-    x0 = np.array([0, 0, 0, 0, z_road], dtype=float)
-    h = t[1] - t[0]
-    Phi = expm(A * h)
-    X = np.empty((len(t), 5))
+    return _free_response(A, np.array([0, 0, 0, 0, z_road], dtype=float), t)
+
+
+def _free_response(A, x0, t):
+    """Exact response of x' = A x from x0 on the uniform grid t; returns (body acc, x_s - x_u)."""
+    Phi = expm(A * (t[1] - t[0]))
+    X = np.empty((len(t), len(x0)))
     X[0] = x0
     for n in range(1, len(t)):
         X[n] = Phi @ X[n - 1]
-    acc = (A @ X.T).T[:, 2]
-    return acc, X[:, 0] - X[:, 1]
+    return (A @ X.T).T[:, 2], X[:, 0] - X[:, 1]
 
 
 def series(ms, mu, k, c, b, kt, z_road, t):
@@ -53,14 +55,7 @@ def series(ms, mu, k, c, b, kt, z_road, t):
     A[3, :] = np.array([k, -k - kt, c, 0, -c, kt]) / mu
     # a_p = a_u + c (v_s - v_p) / b
     A[4, :] = A[3, :] + np.array([0, 0, c, 0, -c, 0]) / b
-    x0 = np.array([0, 0, 0, 0, 0, z_road], dtype=float)
-    Phi = expm(A * (t[1] - t[0]))
-    X = np.empty((len(t), 6))
-    X[0] = x0
-    for n in range(1, len(t)):
-        X[n] = Phi @ X[n - 1]
-    acc = (A @ X.T).T[:, 2]
-    return acc, X[:, 0] - X[:, 1]
+    return _free_response(A, np.array([0, 0, 0, 0, 0, z_road], dtype=float), t)
 
 
 def skyhook(ms, mu, k, c_max, c_min, b, kt, z_road, t):
@@ -126,3 +121,18 @@ def transfer_acc_road(ms, mu, k, c, b, kt, omega):
         X = np.linalg.solve(Z, np.array([0.0, kt]))
         H[i] = s**2 * X[0]
     return H
+
+
+def liftoff(ms, mu, k, c, kt, F_static, z_road, t):
+    """S1 quarter car whose tyre cannot pull (total load F_static + kt (z - x_u) clipped at 0)."""
+
+    def rhs(_, y):
+        xs, xu, vs, vu = y
+        fs = -k * (xs - xu) - c * (vs - vu)
+        ft = max(kt * (z_road - xu), -F_static)
+        return [vs, vu, fs / ms, (-fs + ft) / mu]
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), np.zeros(4), t_eval=t, rtol=1e-10, atol=1e-12, max_step=2e-4,
+                    method="LSODA")
+    acc = np.array([rhs(0, y)[2] for y in sol.y.T])
+    return acc, sol.y[0] - sol.y[1]
