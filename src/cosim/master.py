@@ -343,6 +343,7 @@ class Master:
         tear_srcs = [[int(x) for x in [self.tear_src[k]] + [s for kk, s in self.tear_sums if kk == k]]
                      for k in range(nt)]
         item = buf.item
+        tear_one = [srcs[0] for srcs in tear_srcs] if all(len(x) == 1 for x in tear_srcs) else None
         if nt:
             th1 = [sum(item(x) for x in srcs) for srcs in tear_srcs]
             th2 = list(th1)
@@ -414,13 +415,13 @@ class Master:
             if nt:
                 # torn inputs: linear prediction at most (a quadratic one amplifies the loop gain 7x, not 3x)
                 pred = th1 if order == 0 else [2.0 * a - b for a, b in zip(th1, th2)]
-                for k in range(nt):
-                    buf[tear_slots[k]] = pred[k]
+                buf[tear0:tear0 + nt] = pred
             self._evaluate(ops)
             if nt:
                 th2 = th1
-                th1 = [sum(item(x) for x in srcs) for srcs in tear_srcs]
-                res = max(abs(a - b) for a, b in zip(th1, pred))
+                th1 = [item(x) for x in tear_one] if tear_one else \
+                    [sum([item(x) for x in srcs]) for srcs in tear_srcs]
+                res = max([abs(a - b) for a, b in zip(th1, pred)])
                 buf[self.slot_residual] = res
                 if res > max_res:
                     max_res = res
