@@ -13,7 +13,6 @@ build writes them into modelDescription.xml.
 """
 from __future__ import annotations
 
-import copy
 import pickle
 
 from pythonfmu import Fmi2Slave
@@ -121,14 +120,15 @@ class PortSlave(Fmi2Slave):
         """Inverse of ``internal_state`` (override)."""
 
     def _get_fmu_state(self):
-        return copy.deepcopy({"p": self.p, "u": self.u, "time": self.time, "internal": self.internal_state()})
+        # parameters and inputs are flat dicts of scalars and strings: a shallow copy is a full copy;
+        # internal_state() returns copies of anything mutable
+        return {"p": dict(self.p), "u": dict(self.u), "time": self.time, "internal": self.internal_state()}
 
     def _set_fmu_state(self, state):
-        state = copy.deepcopy(state)
         self.p.update(state["p"])
         self.u.update(state["u"])
         self.time = state["time"]
-        self.restore_internal_state(state["internal"])
+        self.restore_internal_state(state["internal"])  # restore_internal_state copies what it keeps
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:

@@ -124,7 +124,8 @@ class Master:
         self.log_names = {i: out_order[i] + in_order[i] + undriven[i] for i in self.names}
         self.n_signals = off
         self.slot_residual = off
-        off += 1
+        self.slot_iterations = off + 1
+        off += 2
         self.slot_track0 = off
         off += len(track_inputs)
         self.slot_tear0 = off
@@ -319,26 +320,14 @@ class Master:
         order, gs = self.order, self.algorithm == "gauss-seidel"
         logger, dec = self.logger, orch.decimation
         log_idx = self._log_index()
-        log_end = self.n_signals + 1
+        log_end = self.n_signals + 2
         in_slots, track_pos = self.in_slots, self.track_pos
         W = extrapolation_weights(order, self.theta)
         w0, w1, w2 = W[0], W[1], W[2]
         theta_mid = self.theta < 1.0
 
-        # start time: undriven inputs once, a consistent evaluation (loops solved), flat histories
-        for i in self.names:
-            a, b, c, d = self.region[i]
-            if d > c:
-                fmu = self.inst[i]
-                comp, f_set, _, _ = fmu.raw()
-                sb = fmu.bind_real(self.log_names[i][c - a:], buf, c)
-                f_set(comp, sb[0], sb[1], sb[2])
-        if ntr:
-            buf[tr0:tr0 + ntr] = tr_at[0]
-        if nt and orch.solve_initial_loops:
-            stats.initial_loop_iterations = self._solve_initial_loops()
-        else:
-            self._evaluate(self.ops_init)
+        stats.initial_loop_iterations = self._start_point(tr_at[0] if ntr else None)
+        buf[self.slot_iterations] = 1.0
         tear_slots = list(range(tear0, tear0 + nt))
         tear_srcs = [[int(x) for x in [self.tear_src[k]] + [s for kk, s in self.tear_sums if kk == k]]
                      for k in range(nt)]
@@ -438,17 +427,37 @@ class Master:
         stats.max_loop_residual = max_res
         return stats
 
+    def _start_point(self, track_values) -> int:
+        """Consistent state at the start time: undriven inputs set once, track values, algebraic
+        loops solved (Newton); returns the Newton iterations (0 without loops)."""
+        buf = self.buf
+        for i in self.names:
+            a, b, c, d = self.region[i]
+            if d > c:
+                fmu = self.inst[i]
+                comp, f_set, _, _ = fmu.raw()
+                sb = fmu.bind_real(self.log_names[i][c - a:], buf, c)
+                f_set(comp, sb[0], sb[1], sb[2])
+        if track_values is not None:
+            buf[self.slot_track0:self.slot_track0 + len(track_values)] = track_values
+        iterations = 0
+        if self.schedule.torn and self.orch.solve_initial_loops:
+            iterations = self._solve_initial_loops()
+        else:
+            self._evaluate(self.ops_init)
+        return iterations
+
     # -- logging and checks ------------------------------------------------------------
     def _log_index(self):
         """Buffer indices of the logged signals, or None when everything is logged."""
         names = self.logged_names()
-        if len(names) == self.n_signals + 1:
+        if len(names) == self.n_signals + 2:
             return None
-        return np.array([self.slot[n] for n in names[:-1]] + [self.slot_residual], dtype=int)
+        return np.array([self.slot[n] for n in names[:-2]] + [self.slot_residual, self.slot_iterations], dtype=int)
 
     def logged_names(self) -> list[str]:
         out = [f"{i}.{n}" for i in self.names for n in self.log_names[i] if self.orch.logged(f"{i}.{n}")]
-        return out + ["master.loop_residual"]
+        return out + ["master.loop_residual", "master.iterations"]
 
     def log_groups(self) -> dict[str, list[str]]:
         groups: dict[str, list[str]] = {}
@@ -476,6 +485,6 @@ class Master:
             first = (next(n for n, s in self.slot.items() if s == k), buf[k])
         if self.logger is not None:
             log_idx = self._log_index()
-            self.logger.write(t, buf[: self.n_signals + 1] if log_idx is None else buf[log_idx])
+            self.logger.write(t, buf[: self.n_signals + 2] if log_idx is None else buf[log_idx])
         raise SimulationStopped(f"signal {first[0]} became {first[1]} at t = {t:.6g} s (the first non-finite "
                                 f"signal); the run stopped and the log holds everything up to that point")
