@@ -109,7 +109,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
     r.add_argument("--stop-time", type=float)
     r.add_argument("--step-size", type=float)
-    r.add_argument("--algorithm", help="jacobi | gauss-seidel")
+    r.add_argument("--algorithm", help="jacobi | gauss-seidel | implicit")
     r.add_argument("--extrapolation", type=int, help="input extrapolation order 0, 1 or 2")
     r.add_argument("--no-log", action="store_true", help="do not write a log (benchmarks)")
     r.add_argument("--json", action="store_true", help="machine-readable run statistics")

@@ -44,6 +44,11 @@ class RunStats:
     order: list[str] = field(default_factory=list)
     max_loop_residual: float = 0.0
     initial_loop_iterations: int = 0
+    iterations: int = 0  # implicit: coupling iterations over the run
+
+    @property
+    def iterations_per_step(self) -> float:
+        return self.iterations / max(self.steps, 1)
 
     @property
     def real_time_factor(self) -> float:

@@ -19,7 +19,7 @@ from cosim import fmubuild
 from cosim.errors import CosimError
 from cosim.fmu import FmuInfo
 
-ALGORITHMS = ("jacobi", "gauss-seidel")
+ALGORITHMS = ("jacobi", "gauss-seidel", "implicit")
 
 
 @dataclass
@@ -55,6 +55,7 @@ class Orchestration:
     track: dict | None
     log_patterns: list[str]
     decimation: int
+    implicit: dict = field(default_factory=dict)  # tolerance, max_iterations, acceleration, min_step_size
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
@@ -166,7 +167,7 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
                          step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),
                          order=alg.get("order"), solve_initial_loops=bool(alg.get("solve_initial_loops", True)),
                          track=raw.get("track"), log_patterns=log.get("signals", ["*"]),
-                         decimation=int(log.get("decimation", 1)))
+                         decimation=int(log.get("decimation", 1)), implicit=alg)
     _resolve_fmus(orch)
     _check_parameters(orch, sets)
     _expand_connections(orch)

@@ -72,7 +72,12 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
             fmu.enter_initialization()
         for fmu in instances.values():
             fmu.exit_initialization()
-        master = Master(orch, instances, source)
+        if orch.algorithm == "implicit":
+            from cosim.implicit import ImplicitMaster
+
+            master = ImplicitMaster(orch, instances, source)
+        else:
+            master = Master(orch, instances, source)
         if log:
             out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
             attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
@@ -122,7 +127,10 @@ def summary(result: RunResult) -> str:
     lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {o.algorithm} "
              f"(extrapolation order {o.extrapolation}), {s.wall_time:.3f} s wall, "
              f"{s.us_per_step:.1f} µs/step, real-time factor {s.real_time_factor:.1f}"]
-    if s.torn:
+    if o.algorithm == "implicit":
+        lines.append(f"implicit coupling: {s.iterations_per_step:.2f} iterations per step on average, "
+                     f"final residual at most {s.max_loop_residual:.3g} × scale (see master.iterations)")
+    elif s.torn:
         lines.append(f"algebraic loop(s) broken at {', '.join(s.torn)}: solved at the start "
                      f"({s.initial_loop_iterations} Newton iteration(s)), predicted afterwards; "
                      f"max loop residual {s.max_loop_residual:.3g} (see master.loop_residual; "

@@ -1,0 +1,207 @@
+"""Implicit coupling: every communication step iterated to convergence with state rollback.
+
+The unknowns are the coupled inputs at the step's end, x ≈ u(t_{n+1}).  One
+iteration restores every FMU to its saved state at t_n (fmi2SetFMUstate),
+steps it with inputs (1 − θ)·u_n + θ·x (forces at mid-step, kinematics at the
+step's end, as the explicit masters), evaluates the system at t_{n+1} along
+the dependency graph with the torn inputs of algebraic loops set from x, and
+reads back the coupled inputs the outputs now imply, H(x).  The step is
+accepted when |H(x) − x| ≤ tolerance · scale for every input (scale: the
+largest magnitude that input has had, so units do not mix); otherwise an
+accelerator (:mod:`cosim.acceleration`) proposes the next x.  Algebraic loops
+at the communication points are therefore solved, not lagged.
+
+A step that does not converge in ``max_iterations`` is split into halves
+down to ``min_step_size`` when the orchestration gives one, else the run stops
+with the input that did not converge.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from cosim import acceleration
+from cosim.errors import CosimError, SimulationStopped
+from cosim.master import Master, RunStats, extrapolation_weights
+
+
+class ImplicitMaster(Master):
+    def __init__(self, orch, instances: dict, track_source=None, logger=None):
+        for name, info in orch.fmus.items():
+            if not info.can_get_set_state:
+                raise CosimError(f"{orch.path}: instances.{name}: the implicit master rolls FMUs back, but "
+                                 f"{info.path.name} cannot save its state (canGetAndSetFMUstate is false); "
+                                 f"use algorithm 'jacobi' or 'gauss-seidel'")
+        super().__init__(orch, instances, track_source, logger)
+        spec = orch.implicit
+        self.tol = float(spec.get("tolerance", 1e-7))
+        self.max_iter = int(spec.get("max_iterations", 50))
+        self.min_step = spec.get("min_step_size")
+        self.accel = acceleration.make(spec.get("acceleration"))
+        in_slots = self.in_slots
+        track = set(int(x) for x in self.track_pos)
+        self.iface = np.array([k for k in range(len(in_slots)) if k not in track], dtype=int)
+        self.iface_slots = in_slots[self.iface]
+        slot_pos = {int(s): k for k, s in enumerate(self.iface_slots)}
+        # torn inputs take the current iterate; their slots in buf are the tear slots
+        self.tear_iface = np.array([slot_pos[self.slot[t]] for t in self.schedule.torn], dtype=int)
+        self.iface_names = [n for n, s in sorted(self.slot.items(), key=lambda kv: kv[1])
+                            if s in slot_pos]
+        self.iface_names = sorted(self.iface_names, key=lambda n: slot_pos[self.slot[n]])
+        self.scale = np.full(len(self.iface), 1e-12)
+        self.stats_iterations = []
+
+    # -- one communication step ------------------------------------------------------------
+    def _save(self):
+        return [(f, f.get_state()) for f in self.inst.values()]
+
+    def _restore(self, saved) -> None:
+        for f, s in saved:
+            f.set_state(s)
+
+    def _free(self, saved) -> None:
+        for f, s in saved:
+            f.free_state(s)
+
+    def _attempt(self, t, h, u_n, x, track_step, track_end):
+        """Iterate the step t → t + h from the saved state; returns (converged, x, iterations, residual)."""
+        buf, xin, theta = self.buf, self.xin, self.theta
+        iface, tear_iface = self.iface, self.tear_iface
+        tear0, nt = self.slot_tear0, len(tear_iface)
+        ntr = len(self.track_pos)
+        saved = self._save()
+        self.accel.start_step()
+        res = math.inf
+        try:
+            for k in range(1, self.max_iter + 1):
+                if k > 1:
+                    self._restore(saved)
+                xin[iface] = (1.0 - theta[iface]) * u_n[iface] + theta[iface] * x
+                if ntr:
+                    xin[self.track_pos] = track_step
+                for comp, f_set, f_step, sb in self._steps:
+                    if sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
+                        self._fmu_failed(comp, "fmi2SetReal")
+                    if f_step(comp, t, h, 1) > 1:
+                        self._fmu_failed(comp, "fmi2DoStep")
+                if ntr:
+                    buf[self.slot_track0:self.slot_track0 + ntr] = track_end
+                if nt:
+                    buf[tear0:tear0 + nt] = x[tear_iface]
+                self._evaluate(self.ops_init)
+                xt = buf[self.iface_slots]
+                if nt:  # a torn input holds the iterate; what the loop implies is its sources' sum
+                    xt[tear_iface] = self._implied_tears()
+                if not np.all(np.isfinite(xt)):
+                    return False, x, k, math.inf
+                np.maximum(self.scale, np.abs(xt), out=self.scale)
+                err = np.abs(xt - x) / self.scale
+                res = float(err.max()) if err.size else 0.0
+                if res <= self.tol:
+                    self.accel.end_step()
+                    return True, xt, k, res
+                x = self.accel.next(x, xt, self.scale)
+            self._worst = self.iface_names[int(np.argmax(err))] if err.size else "?"
+            self._restore(saved)
+            return False, x, self.max_iter, res
+        finally:
+            self._free(saved)
+
+    def _advance(self, t, h, u_n, x0, track_at, depth=0, known=None):
+        """Advance t → t + h (splitting into halves when allowed); returns total iterations.
+        ``known``: the track inputs for this step and at its end, when precomputed."""
+        step_vals, end_vals = known if known is not None else (self._track_step(t, h), track_at(t + h))
+        ok, x, its, res = self._attempt(t, h, u_n, x0, step_vals, end_vals)
+        if ok:
+            self._last_res = res
+            return its
+        if self.min_step is not None and h / 2 >= float(self.min_step) * (1 - 1e-12):
+            total = its
+            total += self._advance(t, h / 2, u_n, 0.5 * (u_n[self.iface] + x0), track_at, depth + 1)
+            u_mid = self.buf[self.in_slots].copy()
+            total += self._advance(t + h / 2, h / 2, u_mid, self._iface_values(), track_at,
+                                   depth + 1)
+            return total
+        worst = getattr(self, "_worst", "?")
+        raise SimulationStopped(f"implicit step at t = {t:.6g} s (h = {h:g} s) did not converge in "
+                                f"{self.max_iter} iterations: residual {res:.3g} × scale on {worst}; raise "
+                                f"algorithm.max_iterations, relax algorithm.tolerance or allow "
+                                f"algorithm.min_step_size")
+
+    def _iface_values(self) -> np.ndarray:
+        v = self.buf[self.iface_slots].copy()
+        if len(self.tear_iface):
+            v[self.tear_iface] = self._implied_tears()
+        return v
+
+    def _track_step(self, t, h):
+        if not len(self.track_pos):
+            return None
+        mid = self.theta[self.track_pos] < 1.0
+        return np.where(mid, self.track.values([t + 0.5 * h])[0], self.track.values([t + h])[0])
+
+    # -- run ------------------------------------------------------------------------------
+    def _run(self, progress=None) -> RunStats:
+        orch = self.orch
+        t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
+        n_steps = int(math.floor((t1 - t0) / h + 1e-9))
+        if n_steps < 1:
+            raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
+        stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.names)
+        buf = self.buf
+        ntr = len(self.track_pos)
+        track_at = (lambda tt: self.track.values([tt])[0]) if ntr else (lambda tt: None)
+        if ntr:
+            grid = t0 + h * np.arange(n_steps + 1)
+            tr_at = self.track.values(grid)
+            mid = self.theta[self.track_pos] < 1.0
+            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * h), tr_at[1:])
+        stats.initial_loop_iterations = self._start_point(tr_at[0] if ntr else None)
+        nt = len(self.schedule.torn)
+        if nt:  # torn slots hold the solved values
+            buf[self.slot_tear0:self.slot_tear0 + nt] = self._implied_tears()
+            self._evaluate(self.ops_init)
+        self._steps = [(s["comp"], s["set"], s["step"], s["sb"]) for s in
+                       (self.step_ops[i] for i in self.names)]
+        hist = [self._iface_values() for _ in range(3)]
+        np.maximum(self.scale, np.abs(hist[0]), out=self.scale)
+        w = extrapolation_weights(min(self.order, 2), np.ones(len(self.iface)))
+        logger, dec = self.logger, orch.decimation
+        log_idx = self._log_index()
+        log_end = self.n_signals + 2
+        buf[self.slot_residual] = 0.0
+        buf[self.slot_iterations] = 0.0
+        self._check_finite(t0)
+        if logger is not None:
+            logger.write(t0, buf[:log_end] if log_idx is None else buf[log_idx])
+        iterations, max_res = 0, 0.0
+        wall0 = _time.perf_counter()
+        for n in range(n_steps):
+            t = t0 + n * h
+            self.t = t
+            u_n = buf[self.in_slots].copy()
+            x0 = w[0] * hist[0] + w[1] * hist[1] + w[2] * hist[2]
+            its = self._advance(t, h, u_n, x0, track_at,
+                                known=(tr_step[n], tr_at[n + 1]) if ntr else (None, None))
+            iterations += its
+            t = t0 + (n + 1) * h
+            self.t = t
+            buf[self.slot_residual] = self._last_res
+            buf[self.slot_iterations] = its
+            max_res = max(max_res, self._last_res)
+            hist = [self._iface_values(), hist[0], hist[1]]
+            s = buf.dot(buf)
+            if s - s != 0.0:
+                self._check_finite(t)
+            if logger is not None and (n + 1) % dec == 0:
+                logger.write(t, buf[:log_end] if log_idx is None else buf[log_idx])
+            if progress is not None and n % 1000 == 0:
+                progress(t)
+        stats.wall_time = _time.perf_counter() - wall0
+        stats.steps = n_steps
+        stats.sim_time = n_steps * h
+        stats.max_loop_residual = max_res
+        stats.iterations = iterations
+        return stats
