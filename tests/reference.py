@@ -136,3 +136,60 @@ def liftoff(ms, mu, k, c, kt, F_static, z_road, t):
                     method="LSODA")
     acc = np.array([rhs(0, y)[2] for y in sol.y.T])
     return acc, sol.y[0] - sol.y[1]
+
+
+def one_wheel_train(q1: dict, q2: dict, t, z_rail=0.001, f_body=0.0, ms=3500.0, mb=250.0, mw=350.0,
+                    kw=8e9, cw=6.7e5):
+    """000 paper one-wheel train (body, bogie, wheel, rail contact) from step inputs at t = 0.
+
+    ``q1``/``q2``: {"network": "S1"|"S2"|"S3", "k", "c", "b"} for body-bogie and bogie-wheel.
+    S2 puts b in the mass matrix; S3 (spring || damper-inerter series) adds the velocity of the
+    node between damper and inerter as a state.  Returns (body displacement, body acceleration).
+    """
+    series = [q for q in (q1, q2) if q["network"] == "S3"]
+    n = 6 + len(series)  # zs zb zw vs vb vw [vp ...]
+
+    def rhs(y):
+        z, v = y[0:3], y[3:6]
+        vp = list(y[6:])
+        M = np.diag([ms, mb, mw]).astype(float)
+        f = np.array([f_body, 0.0, kw * (z_rail - z[2]) - cw * v[2]])
+        pending = []
+        for q, (top, bot) in ((q1, (0, 1)), (q2, (1, 2))):
+            d, dv = z[top] - z[bot], v[top] - v[bot]
+            k, c, b = q["k"], q["c"], q.get("b", 0.0)
+            if q["network"] == "S3":
+                p = vp.pop(0)
+                fs = k * d + c * (v[top] - p)  # spring + damper force, tension positive
+                f[top] -= fs
+                f[bot] += fs
+                pending.append((top, bot, c, b, v[top] - p))
+            else:
+                fs = k * d + c * dv
+                f[top] -= fs
+                f[bot] += fs
+                if q["network"] == "S2":
+                    M[top, top] += b
+                    M[bot, bot] += b
+                    M[top, bot] -= b
+                    M[bot, top] -= b
+        a = np.linalg.solve(M, f)
+        # node between damper and inerter: c (v_top - v_p) = b (a_p - a_bottom)
+        ap = [a[bot] + c * rel / b for top, bot, c, b, rel in pending]
+        return np.concatenate([v, a, ap])
+
+    # linear: the system matrix column by column, with the constant inputs as an extra state
+    A = np.zeros((n + 1, n + 1))
+    base = rhs(np.zeros(n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1.0
+        A[:n, j] = rhs(e) - base
+    A[:n, n] = base
+    Phi = expm(A * (t[1] - t[0]))
+    X = np.empty((len(t), n + 1))
+    X[0] = np.concatenate([np.zeros(n), [1.0]])
+    for i in range(1, len(t)):
+        X[i] = Phi @ X[i - 1]
+    acc = (A @ X.T).T[:, 3]
+    return X[:, 0], acc

@@ -24,7 +24,7 @@ def _cmd_run(args) -> int:
 
     result = simulate(args.orchestration, output=args.output, sets=args.set or [], stop_time=args.stop_time,
                       step_size=args.step_size, algorithm=args.algorithm, extrapolation=args.extrapolation,
-                      log=not args.no_log)
+                      log=not args.no_log, sources=args.source or [])
     if args.json:
         s = result.stats
         print(json.dumps({"log": str(result.log_path) if result.log_path else None, "steps": s.steps,
@@ -107,6 +107,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("orchestration")
     r.add_argument("-o", "--output", help="MCAP log file (default out/<name>.mcap)")
     r.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
+    r.add_argument("--source", action="append", metavar="NAME=VALUE",
+                   help="set a time source's value (0 switches it off)")
     r.add_argument("--stop-time", type=float)
     r.add_argument("--step-size", type=float)
     r.add_argument("--algorithm", help="jacobi | gauss-seidel | implicit")

@@ -28,7 +28,8 @@ from xml.etree import ElementTree as ET
 
 from cosim.errors import CosimError
 
-BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre"}
+# name -> script; "contact" is the same point contact as "tyre" (e.g. the vertical rail-wheel contact)
+BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre"}
 BUILD_FORMAT = 1
 
 
@@ -81,7 +82,11 @@ def build(names=None) -> dict[str, Path]:
     names = list(names or BUILTINS)
     targets = {n: cached_path(n) for n in names}
     cache_dir().mkdir(parents=True, exist_ok=True)
-    job = {n: str(p) for n, p in targets.items()}
+    job, seen = {}, set()
+    for n, p in targets.items():  # aliases share a script: build it once
+        if p not in seen:
+            seen.add(p)
+            job[n] = str(p)
     proc = subprocess.run([sys.executable, "-m", "cosim.fmubuild", json.dumps(job)],
                           capture_output=True, text=True)
     if proc.returncode != 0:

@@ -59,6 +59,7 @@ class Orchestration:
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
+    source_inputs: list = field(default_factory=list)  # cosim.sources.SourceInput
 
     @property
     def description(self) -> str:
@@ -114,7 +115,7 @@ def parse_value(text: str):
 
 
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
-         algorithm: str | None = None, extrapolation: int | None = None) -> Orchestration:
+         algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = ()) -> Orchestration:
     """Read, override and validate an orchestration; resolve its FMUs and connections."""
     path = Path(path)
     if not path.exists():
@@ -137,6 +138,15 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
         if inst not in raw["instances"]:
             raise CosimError(f"--set {s!r}: no instance {inst!r}; instances are {', '.join(raw['instances'])}")
         raw["instances"][inst].setdefault("parameters", {})[param] = parse_value(value)
+    for s in sources:
+        name, _, value = s.partition("=")
+        known = raw.get("sources", {})
+        if name not in known:
+            raise CosimError(f"--source {s!r}: no source {name!r}; sources are {', '.join(known) or 'none'}")
+        try:
+            known[name]["value"] = float(value)
+        except ValueError:
+            raise CosimError(f"--source {s!r}: expected NAME=NUMBER") from None
     if stop_time is not None:
         raw["stop_time"] = stop_time
     if step_size is not None:
@@ -172,6 +182,7 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     _check_parameters(orch, sets)
     _expand_connections(orch)
     _resolve_track(orch)
+    _resolve_sources(orch)
     _check_order(orch)
     return orch
 
@@ -338,6 +349,25 @@ def _resolve_track(orch: Orchestration) -> None:
                 raise CosimError(f"{orch.path}: {where}: input {full!r} is already driven by {orch._driven[full]}")
             orch._driven[full] = where
             orch.track_inputs.append(TrackInput(full, col, off, q, where))
+
+
+def _resolve_sources(orch: Orchestration) -> None:
+    from cosim.sources import SourceInput
+
+    for name, spec in orch.raw.get("sources", {}).items():
+        where = f"sources.{name}.to"
+        inst, var = _split(spec["to"], orch, where)
+        v = orch.fmus[inst].variables.get(var)
+        if v is None or v.causality != "input" or v.type != "Real":
+            raise CosimError(f"{orch.path}: {where}: {spec['to']!r} is not a Real input of {inst!r}; "
+                             f"its inputs are {', '.join(orch.fmus[inst].names('input'))}")
+        if spec["to"] in orch._driven:
+            raise CosimError(f"{orch.path}: {where}: input {spec['to']!r} is already driven by "
+                             f"{orch._driven[spec['to']]}")
+        orch._driven[spec["to"]] = f"sources.{name}"
+        orch.source_inputs.append(SourceInput(name, spec["to"], spec["kind"], float(spec.get("value", 0.0)),
+                                              float(spec.get("at", 0.0)), float(spec.get("frequency", 0.0)),
+                                              f"sources.{name}"))
 
 
 def _check_order(orch: Orchestration) -> None:

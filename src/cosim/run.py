@@ -15,6 +15,7 @@ from cosim.errors import CosimError, SimulationStopped
 from cosim.fmu import FmuInstance
 from cosim.log import McapLog
 from cosim.master import Master, RunStats
+from cosim.sources import ExternalInputs, TimeSource
 
 
 @dataclass
@@ -37,7 +38,7 @@ def _versions() -> dict:
 
 
 def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None, algorithm=None,
-             extrapolation=None, log: bool = True) -> RunResult:
+             extrapolation=None, log: bool = True, sources=()) -> RunResult:
     """Run an orchestration (a path or a loaded :class:`Orchestration`); log to ``output``.
 
     Returns a :class:`RunResult`; raises :class:`CosimError` for bad input.  When the run
@@ -46,7 +47,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
     """
     orch = orchestration if isinstance(orchestration, _orch.Orchestration) else _orch.load(
         orchestration, sets=sets, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-        extrapolation=extrapolation)
+        extrapolation=extrapolation, sources=sources)
     source = None
     if orch.track:
         tpath = _orch.track_file(orch)
@@ -58,6 +59,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
                                     orch.track_inputs)
         source.check_covers(orch.start_time, orch.stop_time, f"{orch.path}: track")
 
+    external = ExternalInputs(source, TimeSource(orch.source_inputs))
     instances: dict[str, FmuInstance] = {}
     logger = None
     try:
@@ -75,9 +77,9 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
         if orch.algorithm == "implicit":
             from cosim.implicit import ImplicitMaster
 
-            master = ImplicitMaster(orch, instances, source)
+            master = ImplicitMaster(orch, instances, external)
         else:
-            master = Master(orch, instances, source)
+            master = Master(orch, instances, external)
         if log:
             out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
             attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
@@ -98,6 +100,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
                                   "step_size": orch.step_size, "order": master.schedule.gs_order,
                                   "torn_inputs": master.schedule.torn},
                     "seeds": (source.track.metadata.get("generator", "") if source else ""),
+                    "sources": orch.raw.get("sources", {}),
                     "track": ({"file": str(source.track.path), "speed": source.speed} if source else {})}
             logger = McapLog(out, master.log_groups(), meta, attachments)
             master.logger = logger

@@ -1,0 +1,70 @@
+"""Implicit coupling: the one-wheel train's high-inertance designs and the 001 quarter-car sweep."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ORCH, cosim_cli
+from cosim.log import read
+from cosim.run import simulate
+
+import reference
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.asarray(x) ** 2)))
+
+
+def strut_params(name, inst):
+    p = json.loads((ORCH / f"one_wheel_train_{name}.json").read_text())["instances"][inst]["parameters"]
+    return {"network": p["network"], "k": p["k"], "c": p["c"], "b": p.get("b", 0.0)}
+
+
+def test_explicit_jacobi_diverges_on_A2(tmp_path, built_fmus):
+    out = tmp_path / "j.mcap"
+    r = cosim_cli("run", ORCH / "one_wheel_train_A2.json", "--algorithm", "jacobi", "-o", out)
+    assert r.returncode == 3, r.stderr
+    line = r.stderr.strip()
+    assert len(line.splitlines()) == 1 and "became" in line and "first non-finite" in line
+    log = read(out)
+    assert log.complete and log.time[-1] < 0.5  # stopped early, log readable up to there
+
+
+@pytest.mark.parametrize("name", ["A2", "B3"])
+def test_implicit_runs_high_inertance_designs_like_the_monolithic_model(name, tmp_path, built_fmus):
+    res = simulate(ORCH / f"one_wheel_train_{name}.json", output=tmp_path / f"{name}.mcap", stop_time=2.0)
+    log = read(res.log_path)
+    z_ref, _ = reference.one_wheel_train(strut_params(name, "q1"), strut_params(name, "q2"), log.time)
+    z = log["body.top.z.x"]
+    assert abs(rms(z) - rms(z_ref)) / rms(z_ref) < 0.005
+    assert abs(np.abs(z).max() - np.abs(z_ref).max()) / np.abs(z_ref).max() < 0.01
+    assert log["master.iterations"][1:].max() >= 1
+
+
+def test_force_step_source_is_selectable(tmp_path, built_fmus):
+    res = simulate(ORCH / "one_wheel_train_B3.json", output=tmp_path / "f.mcap", stop_time=1.0,
+                   sources=["rail_step=0", "force_step=1"])
+    log = read(res.log_path)
+    z_ref, _ = reference.one_wheel_train(strut_params("B3", "q1"), strut_params("B3", "q2"), log.time,
+                                         z_rail=0.0, f_body=1.0)
+    z = log["body.top.z.x"]
+    assert abs(rms(z) - rms(z_ref)) / rms(z_ref) < 0.005
+    assert np.all(log["body.F_ext"] == 1.0)
+
+
+def test_quarter_car_inertance_sweep_under_the_implicit_master(tmp_path, built_fmus):
+    """001 sweep b = 0…320 kg: every point within 0.5 % of the monolithic model, and the optimum
+    and the RMS at b = 0 and at the optimum as in the paper's Table 2 (passive, step)."""
+    bs = [0, 2, 4, 5, 6, 7, 8, 10, 20, 40, 80, 160, 320]
+    got = {}
+    for b in bs:
+        res = simulate(ORCH / "quarter_car_parallel_inerter.json", output=tmp_path / "s.mcap",
+                       algorithm="implicit", sets=[f"strut.b={b}"])
+        log = read(res.log_path)
+        a_ref, _ = reference.parallel(317.5, 45.4, 22000.0, 1500.0, b, 192000.0, 0.1, log.time)
+        got[b] = rms(log["body.top.z.a"])
+        assert abs(got[b] - rms(a_ref)) / rms(a_ref) < 0.005, (b, got[b], rms(a_ref))
+    b_opt = min(got, key=got.get)
+    assert b_opt == 6  # the paper's optimum
+    assert got[0] == pytest.approx(2.0046, rel=0.01)
+    assert got[b_opt] == pytest.approx(1.9640, rel=0.01)
