@@ -19,3 +19,80 @@ def peak(x) -> float:
 def peak_to_peak(x) -> float:
     x = np.asarray(x, dtype=float)
     return float(np.ptp(x)) if x.size else float("nan")
+
+
+def j1(body_acceleration) -> float:
+    """Passenger comfort index J1 of the 000 paper: RMS body vertical acceleration [m/s²]."""
+    return rms(body_acceleration)
+
+
+def _era(Y: np.ndarray, dt: float, rows: int, tol: float):
+    """Eigensystem realisation of free-response samples Y (N, p): continuous poles [1/s]."""
+    N, p = Y.shape
+    cols = N - rows
+    if cols < rows:
+        return np.zeros(0, complex)
+    H0 = np.empty((rows * p, cols - 1))
+    H1 = np.empty((rows * p, cols - 1))
+    for i in range(rows):
+        H0[i * p:(i + 1) * p] = Y[i:i + cols - 1].T
+        H1[i * p:(i + 1) * p] = Y[i + 1:i + cols].T
+    U, s, Vt = np.linalg.svd(H0, full_matrices=False)
+    n = int(np.sum(s > tol * s[0]))
+    n = max(1, min(n, 40))
+    Si = np.diag(1.0 / np.sqrt(s[:n]))
+    A = Si @ U[:, :n].T @ H1 @ Vt[:n].T @ Si
+    z = np.linalg.eigvals(A)
+    z = z[np.abs(z) > 1e-12]
+    return np.log(z.astype(complex)) / dt
+
+
+def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int = 600):
+    """Modal frequencies [Hz] and damping ratios from a free or step response.
+
+    ``signals`` (N, p) sampled on the uniform grid ``t`` [s]; each signal's final value
+    (mean of its last 2 %) is removed, so a step response is treated as the free response
+    about its new equilibrium.  Eigensystem realisation (ERA) runs at several rates (the
+    record decimated by 8 per level with a zero-phase FIR anti-alias filter) so that a
+    wheel-rail mode decaying in milliseconds and a body mode of 1 Hz are both resolved; a
+    level keeps the modes it resolves (2/T_window ≤ f ≤ 0.3 f_sample) that two Hankel sizes
+    agree on.  Returns a list of dicts {frequency_hz, damping_ratio, level} sorted by frequency.
+    """
+    from scipy.signal import decimate
+
+    t = np.asarray(t, dtype=float)
+    Y = np.asarray(signals, dtype=float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    dt = float(np.median(np.diff(t)))
+    tail = max(1, len(t) // 50)
+    Y = Y - Y[-tail:].mean(axis=0)
+    Y = Y / np.maximum(np.abs(Y).max(axis=0), 1e-300)  # equal weight to every signal
+    found = []
+    cur, cur_dt = Y, dt
+    for level in range(levels):
+        if level:
+            if len(cur) < 8 * 60:
+                break
+            cur = decimate(cur, 8, ftype="fir", axis=0, zero_phase=True)
+            cur_dt *= 8
+            cur = cur[8:]  # drop the filter's start-up
+        seg = cur[: min(window, len(cur))]
+        if len(seg) < 60:
+            break
+        T = len(seg) * cur_dt
+        f_lo, f_hi = 2.0 / T, 0.3 / cur_dt
+        rows = len(seg) // 3
+        a = _era(seg, cur_dt, rows, tol)
+        b = _era(seg, cur_dt, int(rows * 0.75), tol)
+        for s in a:
+            if s.imag <= 0:
+                continue
+            f, z = abs(s) / (2 * np.pi), -s.real / abs(s)
+            if not (f_lo <= f <= f_hi and 0.0 < z < 1.0):
+                continue
+            ok = any(abs(abs(q) / (2 * np.pi) - f) < 0.005 * f and abs(-q.real / abs(q) - z) < 0.02 * max(z, 0.01)
+                     for q in b if q.imag > 0)
+            if ok and not any(abs(m["frequency_hz"] - f) < 0.02 * f for m in found):
+                found.append({"frequency_hz": float(f), "damping_ratio": float(z), "level": level})
+    return sorted(found, key=lambda m: m["frequency_hz"])

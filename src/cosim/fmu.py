@@ -168,7 +168,9 @@ class FmuInstance:
         if self._slave is not None:
             try:
                 self._slave.terminate()
-                self._slave.freeInstance()
+                # free the instance but keep the shared library loaded: unloading a library that
+                # embeds Python (pythonfmu) while the interpreter lives corrupts the heap at exit
+                self._slave.fmi2FreeInstance(self._slave.component)
             except Exception:  # noqa: BLE001 - best effort at shutdown
                 pass
             self._slave = None

@@ -51,6 +51,10 @@ class ImplicitMaster(Master):
                             if s in slot_pos]
         self.iface_names = sorted(self.iface_names, key=lambda n: slot_pos[self.slot[n]])
         self.scale = np.full(len(self.iface), 1e-12)
+        kinds: dict[str, list[int]] = {}
+        for k, name in enumerate(self.iface_names):
+            kinds.setdefault(name.rsplit(".", 1)[-1], []).append(k)
+        self._kinds = {q: np.array(v, dtype=int) for q, v in kinds.items()}
         self.stats_iterations = []
 
     # -- one communication step ------------------------------------------------------------
@@ -73,6 +77,7 @@ class ImplicitMaster(Master):
         ntr = len(self.track_pos)
         saved = self._save()
         self.accel.start_step()
+        self._step_scale = np.maximum(self.scale, np.abs(u_n[iface]))
         res = math.inf
         try:
             for k in range(1, self.max_iter + 1):
@@ -96,13 +101,15 @@ class ImplicitMaster(Master):
                     xt[tear_iface] = self._implied_tears()
                 if not np.all(np.isfinite(xt)):
                     return False, x, k, math.inf
-                np.maximum(self.scale, np.abs(xt), out=self.scale)
-                err = np.abs(xt - x) / self.scale
+                sc = self._scale_now(xt)
+                if k == 1:
+                    acc_scale = sc  # the accelerator's scaling stays fixed within the step
+                err = np.abs(xt - x) / sc
                 res = float(err.max()) if err.size else 0.0
                 if res <= self.tol:
                     self.accel.end_step()
                     return True, xt, k, res
-                x = self.accel.next(x, xt, self.scale)
+                x = self.accel.next(x, xt, acc_scale)
             self._worst = self.iface_names[int(np.argmax(err))] if err.size else "?"
             self._restore(saved)
             return False, x, self.max_iter, res
@@ -129,6 +136,18 @@ class ImplicitMaster(Master):
                                 f"{self.max_iter} iterations: residual {res:.3g} × scale on {worst}; raise "
                                 f"algorithm.max_iterations, relax algorithm.tolerance or allow "
                                 f"algorithm.min_step_size")
+
+    def _scale_now(self, xt: np.ndarray) -> np.ndarray:
+        """Convergence scale of each coupled input: the largest of its past magnitude and its value
+        now, floored at 1e-6 of the largest input of its kind (x, v, a, F …), so inputs near zero do
+        not demand exactness.  Earlier iterates never enter: a run-away iterate cannot loosen it."""
+        sc = np.maximum(self._step_scale, np.abs(xt))
+        for idx in self._kinds.values():
+            sc[idx] = np.maximum(sc[idx], 1e-6 * max(float(sc[idx].max()), 1e-300))
+        return sc
+
+    def accept_scale(self, values) -> None:
+        np.maximum(self.scale, np.abs(values), out=self.scale)
 
     def _iface_values(self) -> np.ndarray:
         v = self.buf[self.iface_slots].copy()
@@ -166,7 +185,7 @@ class ImplicitMaster(Master):
         self._steps = [(s["comp"], s["set"], s["step"], s["sb"]) for s in
                        (self.step_ops[i] for i in self.names)]
         hist = [self._iface_values() for _ in range(3)]
-        np.maximum(self.scale, np.abs(hist[0]), out=self.scale)
+        self.accept_scale(hist[0])
         w = extrapolation_weights(min(self.order, 2), np.ones(len(self.iface)))
         logger, dec = self.logger, orch.decimation
         log_idx = self._log_index()
@@ -192,6 +211,7 @@ class ImplicitMaster(Master):
             buf[self.slot_iterations] = its
             max_res = max(max_res, self._last_res)
             hist = [self._iface_values(), hist[0], hist[1]]
+            self.accept_scale(hist[0])
             s = buf.dot(buf)
             if s - s != 0.0:
                 self._check_finite(t)
