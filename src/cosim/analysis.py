@@ -55,7 +55,7 @@ def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int =
     about its new equilibrium.  Eigensystem realisation (ERA) runs at several rates (the
     record decimated by 8 per level with a zero-phase FIR anti-alias filter) so that a
     wheel-rail mode decaying in milliseconds and a body mode of 1 Hz are both resolved; a
-    level keeps the modes it resolves (2/T_window ≤ f ≤ 0.3 f_sample) that two Hankel sizes
+    level keeps the modes it resolves (1.5/T_window ≤ f ≤ 0.3 f_sample) that two Hankel sizes
     agree on.  Returns a list of dicts {frequency_hz, damping_ratio, level} sorted by frequency.
     """
     from scipy.signal import decimate
@@ -81,7 +81,7 @@ def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int =
         if len(seg) < 60:
             break
         T = len(seg) * cur_dt
-        f_lo, f_hi = 2.0 / T, 0.3 / cur_dt
+        f_lo, f_hi = 1.5 / T, 0.3 / cur_dt
         rows = len(seg) // 3
         a = _era(seg, cur_dt, rows, tol)
         b = _era(seg, cur_dt, int(rows * 0.75), tol)

@@ -66,7 +66,7 @@ def _cmd_track(args) -> int:
 def _cmd_review(args) -> int:
     from cosim import review
 
-    print(review.review(args.log, as_json=args.json, signals=args.signals))
+    print(review.review(args.log, as_json=args.json, signals=args.signals, j1_signal=args.j1))
     return 0
 
 
@@ -76,6 +76,13 @@ def _cmd_export(args) -> int:
     n = review.export_csv(args.log, args.csv, signals=args.signals,
                           t_range=(args.start, args.end) if args.start is not None or args.end is not None else None)
     print(f"wrote {args.csv}: {n} rows")
+    return 0
+
+
+def _cmd_modes(args) -> int:
+    from cosim import review
+
+    print(review.modes(args.log, args.signals, start=args.start, as_json=args.json, levels=args.levels))
     return 0
 
 
@@ -142,6 +149,7 @@ def parser() -> argparse.ArgumentParser:
     v = sub.add_parser("review", help="list a log's channels and each signal's min, max and RMS")
     v.add_argument("log")
     v.add_argument("--signals", nargs="*", help="glob patterns")
+    v.add_argument("--j1", default="body.top.z.a", help="body acceleration signal for J1 (000 paper)")
     v.add_argument("--json", action="store_true")
     v.set_defaults(func=_cmd_review)
 
@@ -152,6 +160,14 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--start", type=float)
     e.add_argument("--end", type=float)
     e.set_defaults(func=_cmd_export)
+
+    m = sub.add_parser("modes", help="modal frequencies and damping ratios from a free or step response (ERA)")
+    m.add_argument("log")
+    m.add_argument("--signals", nargs="+", required=True, help="signals (or glob patterns), e.g. '*.top.z.v'")
+    m.add_argument("--start", type=float, default=None, help="use the response from this time on [s]")
+    m.add_argument("--levels", type=int, default=4, help="sampling-rate levels (each decimates by 8)")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=_cmd_modes)
 
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")
     f.add_argument("--out", default="out", help="folder for the MCAP logs")

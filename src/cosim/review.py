@@ -20,20 +20,47 @@ def stats_table(path, signals=None) -> list[dict]:
     return rows, data
 
 
-def review(path, as_json: bool = False, signals=None) -> str:
-    """Channels and per-signal min, max and RMS of a log."""
+def review(path, as_json: bool = False, signals=None, j1_signal: str = "body.top.z.a") -> str:
+    """Channels, per-signal min, max and RMS of a log, and J1 when the body acceleration is there."""
     rows, data = stats_table(path, signals)
     t = data.time
+    metrics = {}
+    if j1_signal in data.signals:
+        metrics["J1"] = {"value": analysis.j1(data[j1_signal]), "unit": "m/s2", "signal": j1_signal}
     head = {"log": str(path), "complete": data.complete, "messages": int(t.size),
             "t_start": float(t[0]) if t.size else None, "t_end": float(t[-1]) if t.size else None,
-            "channels": ["/cosim"], "signals": rows}
+            "channels": ["/cosim"], "metrics": metrics, "signals": rows}
     if as_json:
         return json.dumps(head, indent=2)
     lines = [f"{path}: channel /cosim, {t.size} messages, t = {head['t_start']}–{head['t_end']} s"
              + ("" if data.complete else " (incomplete log: read up to its last whole chunk)")]
+    if "J1" in metrics:
+        lines.append(f"J1 (RMS body vertical acceleration, {j1_signal}): {metrics['J1']['value']:.6g} m/s²")
     lines.append(f"{'signal':34s} {'min':>12s} {'max':>12s} {'rms':>12s}")
     for r in rows:
         lines.append(f"{r['signal']:34s} {r['min']:12.5g} {r['max']:12.5g} {r['rms']:12.5g}")
+    return "\n".join(lines)
+
+
+def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> str:
+    """Modal frequencies and damping ratios identified from the logged response (ERA)."""
+    import numpy as np
+
+    data = read(path, signals=signals)
+    if not data.signals:
+        raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
+    keep = data.time >= (start if start is not None else data.time[0])
+    t = data.time[keep]
+    Y = np.column_stack([x[keep] for x in data.signals.values()])
+    found = analysis.identify_modes(t, Y, levels=levels)
+    z_min = min((m["damping_ratio"] for m in found), default=None)
+    if as_json:
+        return json.dumps({"log": str(path), "signals": list(data.signals), "modes": found,
+                           "min_damping_ratio": z_min}, indent=2)
+    lines = [f"{path}: modes from {', '.join(data.signals)} ({t[0]:g}–{t[-1]:g} s)",
+             f"{'frequency [Hz]':>15s} {'damping ratio':>14s}"]
+    lines += [f"{m['frequency_hz']:15.4f} {m['damping_ratio']:14.5f}" for m in found]
+    lines.append(f"minimum damping ratio: {z_min:.5f}" if z_min is not None else "no oscillatory mode found")
     return "\n".join(lines)
 
 
