@@ -68,3 +68,62 @@ def test_quarter_car_inertance_sweep_under_the_implicit_master(tmp_path, built_f
     assert b_opt == 6  # the paper's optimum
     assert got[0] == pytest.approx(2.0046, rel=0.01)
     assert got[b_opt] == pytest.approx(1.9640, rel=0.01)
+
+
+def _qc(tmp_path, algorithm, b=320.0, name="qc.json"):
+    raw = json.loads((ORCH / "quarter_car_parallel_inerter.json").read_text())
+    raw["track"]["file"] = str(ORCH / "tracks" / "step_0p1m.csv")
+    raw["instances"]["strut"]["parameters"]["b"] = b
+    raw["algorithm"] = algorithm
+    p = tmp_path / name
+    p.write_text(json.dumps(raw))
+    return p
+
+
+def test_step_that_does_not_converge_is_split_or_reported(tmp_path, built_fmus):
+    """b = 320 kg with at most 5 iterations: the first 1 ms steps need more, halves converge."""
+    p = _qc(tmp_path, {"name": "implicit", "max_iterations": 5})
+    r = cosim_cli("run", p, "-o", tmp_path / "a.mcap")
+    assert r.returncode == 3 and "did not converge in 5 iterations" in r.stderr
+    assert "min_step_size" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    p = _qc(tmp_path, {"name": "implicit", "max_iterations": 5, "min_step_size": 1.25e-4}, name="split.json")
+    log = read(simulate(p, output=tmp_path / "b.mcap").log_path)
+    a_ref, _ = reference.parallel(317.5, 45.4, 22000.0, 1500.0, 320.0, 192000.0, 0.1, log.time)
+    assert abs(rms(log["body.top.z.a"]) - rms(a_ref)) / rms(a_ref) < 0.005
+    assert log["master.iterations"].max() > 5  # the split steps' iterations add up
+
+
+def test_fmu_that_cannot_roll_back_is_named(tmp_path, built_fmus):
+    import zipfile
+
+    src = built_fmus["tyre"]
+    dst = tmp_path / "stateless_tyre.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'canGetAndSetFMUstate="true"', b'canGetAndSetFMUstate="false"')
+            zout.writestr(item, data)
+    raw = json.loads(_qc(tmp_path, {"name": "implicit"}, b=6.0).read_text())
+    raw["instances"]["tyre"]["fmu"] = str(dst)
+    p = tmp_path / "norb.json"
+    p.write_text(json.dumps(raw))
+    r = cosim_cli("run", p, "-o", tmp_path / "c.mcap")
+    assert r.returncode == 2 and "instances.tyre" in r.stderr and "cannot save its state" in r.stderr
+    r = cosim_cli("run", p, "-o", tmp_path / "c.mcap", "--algorithm", "gauss-seidel")
+    assert r.returncode == 0, r.stderr
+
+
+def test_accelerators_agree_on_the_quarter_car(tmp_path, built_fmus):
+    """Constant relaxation, Aitken and IQN-ILS converge to the same solution (b = 40 kg, 1 s)."""
+    out = {}
+    for acc in ({"name": "constant", "relaxation": 0.3}, {"name": "aitken", "relaxation": 0.3},
+                {"name": "iqn-ils"}):
+        p = _qc(tmp_path, {"name": "implicit", "max_iterations": 200, "acceleration": acc}, b=40.0,
+                name=f"{acc['name']}.json")
+        log = read(simulate(p, output=tmp_path / f"{acc['name']}.mcap", stop_time=1.0).log_path)
+        out[acc["name"]] = (log["body.top.z.a"], log["master.iterations"][1:].mean())
+    ref = out["iqn-ils"][0]
+    for name, (a, its) in out.items():
+        assert np.allclose(a, ref, rtol=0, atol=1e-4 * np.abs(ref).max()), name
+    assert out["iqn-ils"][1] < out["constant"][1]
