@@ -47,4 +47,9 @@ def main():
 
 
 if __name__ == "__main__":
+    import os
+    import sys
+
     main()
+    sys.stdout.flush()
+    os._exit(0)  # skip interpreter teardown: see cosim.cli.entry

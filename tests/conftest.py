@@ -27,3 +27,19 @@ def cosim_cli(*args, cwd=None):
 
     return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, env=dict(os.environ))
+
+
+_exit = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _exit["status"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """End without interpreter teardown once pytest has reported (see cosim.cli.entry: the
+    pythonfmu library's static state can corrupt the heap when destroyed after finalisation)."""
+    if "status" in _exit:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_exit["status"])

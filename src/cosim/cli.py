@@ -176,6 +176,21 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def entry() -> None:
+    """Console entry point: run, then leave without interpreter teardown.
+
+    pythonfmu's shared library keeps Python state in a static object whose destructor runs
+    after the interpreter has finalised, which corrupts the heap now and then at exit (seen as
+    "corrupted double-linked list", about one in four long implicit runs).  Everything cosim
+    writes is closed by then, so the process flushes its streams and ends at once."""
+    import os
+
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:

@@ -52,6 +52,8 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
         return [o for o in pending[i] if all(f"{i}.{d}" in have for d in depends[i][o])]
 
     def emit(i, new_in, outs):
+        # outputs without feedthrough first: Gauss-Seidel reads them right after a step as one block
+        outs = sorted(outs, key=lambda o: bool(depends[i][o]))
         ops.append(Op(i, new_in, outs))
         set_in.update(f"{i}.{x}" for x in new_in)
         ready.update(f"{i}.{o}" for o in outs)

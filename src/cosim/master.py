@@ -210,6 +210,7 @@ class Master:
                 self.step_ops[i]["fresh_mid"] = (np.array([p for p, _ in mid], int), np.array([s for _, s in mid], int))
                 outs, c0 = self.first_read.get(i, ([], 0))
                 prelim = [o for o in outs if o in sched.state_outputs[i]]
+                assert outs[:len(prelim)] == prelim  # the schedule puts state outputs first
                 self.step_ops[i]["prelim"] = None
                 if any(f"{i}.{o}" in consumed for o in prelim):
                     self.step_ops[i]["prelim"] = self.inst[i].bind_real(prelim, buf, c0)
