@@ -15,7 +15,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-import reference  # noqa: E402
 from test_quarter_car import reference_for  # noqa: E402
 
 from cosim.log import read  # noqa: E402
@@ -48,7 +47,7 @@ def main():
                         e1 = 100 * abs(rms(log["body.top.z.a"]) - rms(acc_ref)) / rms(acc_ref)
                         e2 = 100 * abs(np.abs(log["strut.deflection"]).max() - np.abs(d_ref).max()) / np.abs(d_ref).max()
                         cells.append(f"{e1:8.4f}/{e2:8.4f}")
-                    except Exception as e:  # noqa: BLE001
+                    except Exception:  # noqa: BLE001 - a diverged run is a result
                         cells.append(f"{'diverged':>17s}")
                 print(f"{f:34s} {alg:13s} {order:5d} " + " ".join(cells), flush=True)
 

@@ -145,7 +145,6 @@ def main():
 
 
 if __name__ == "__main__":
-    import os
     import sys
 
     main()

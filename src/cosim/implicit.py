@@ -163,20 +163,11 @@ class ImplicitMaster(Master):
 
     # -- run ------------------------------------------------------------------------------
     def _run(self, progress=None) -> RunStats:
-        orch = self.orch
-        t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
-        n_steps = int(math.floor((t1 - t0) / h + 1e-9))
-        if n_steps < 1:
-            raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
+        t0, h, n_steps, tr_at, tr_step = self._grid()
         stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.names)
         buf = self.buf
         ntr = len(self.track_pos)
         track_at = (lambda tt: self.track.values([tt])[0]) if ntr else (lambda tt: None)
-        if ntr:
-            grid = t0 + h * np.arange(n_steps + 1)
-            tr_at = self.track.values(grid)
-            mid = self.theta[self.track_pos] < 1.0
-            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * h), tr_at[1:])
         stats.initial_loop_iterations = self._start_point(tr_at[0] if ntr else None)
         nt = len(self.schedule.torn)
         if nt:  # torn slots hold the solved values
@@ -187,14 +178,11 @@ class ImplicitMaster(Master):
         hist = [self._iface_values() for _ in range(3)]
         self.accept_scale(hist[0])
         w = extrapolation_weights(min(self.order, 2), np.ones(len(self.iface)))
-        logger, dec = self.logger, orch.decimation
         log_idx = self._log_index()
-        log_end = self.n_signals + 2
         buf[self.slot_residual] = 0.0
         buf[self.slot_iterations] = 0.0
         self._check_finite(t0)
-        if logger is not None:
-            logger.write(t0, buf[:log_end] if log_idx is None else buf[log_idx])
+        self._log_point(t0, log_idx)
         iterations, max_res = 0, 0.0
         wall0 = _time.perf_counter()
         for n in range(n_steps):
@@ -212,16 +200,6 @@ class ImplicitMaster(Master):
             max_res = max(max_res, self._last_res)
             hist = [self._iface_values(), hist[0], hist[1]]
             self.accept_scale(hist[0])
-            s = buf.dot(buf)
-            if s - s != 0.0:
-                self._check_finite(t)
-            if logger is not None and (n + 1) % dec == 0:
-                logger.write(t, buf[:log_end] if log_idx is None else buf[log_idx])
-            if progress is not None and n % 1000 == 0:
-                progress(t)
-        stats.wall_time = _time.perf_counter() - wall0
-        stats.steps = n_steps
-        stats.sim_time = n_steps * h
-        stats.max_loop_residual = max_res
+            self._point_done(n, t, log_idx, progress)
         stats.iterations = iterations
-        return stats
+        return self._finish(stats, wall0, n_steps, h, max_res)

@@ -309,32 +309,19 @@ class Master:
             return self._run(progress)
 
     def _run(self, progress=None) -> RunStats:
-        orch = self.orch
-        t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
-        n_steps = int(math.floor((t1 - t0) / h + 1e-9))
-        if n_steps < 1:
-            raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
+        t0, h, n_steps, tr_at, tr_step = self._grid()  # external inputs are given exactly
         stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.schedule.gs_order)
         buf, xin = self.buf, self.xin
-        grid = t0 + h * np.arange(n_steps + 1)
         ntr = len(self.track_pos)
-        if ntr:
-            tr_at = self.track.values(grid)
-            mid = self.theta[self.track_pos] < 1.0
-            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * h), tr_at[1:])  # exact step inputs
         tr0, tear0, nt = self.slot_track0, self.slot_tear0, len(self.schedule.torn)
         order, gs = self.order, self.algorithm == "gauss-seidel"
-        logger, dec = self.logger, orch.decimation
         log_idx = self._log_index()
-        log_end = self.n_signals + 2
         in_slots, track_pos = self.in_slots, self.track_pos
         W = extrapolation_weights(order, self.theta)
         w0, w1, w2 = W[0], W[1], W[2]
-        theta_mid = self.theta < 1.0
 
         stats.initial_loop_iterations = self._start_point(tr_at[0] if ntr else None)
         buf[self.slot_iterations] = 1.0
-        tear_slots = list(range(tear0, tear0 + nt))
         tear_srcs = [[int(x) for x in [self.tear_src[k]] + [s for kk, s in self.tear_sums if kk == k]]
                      for k in range(nt)]
         item = buf.item
@@ -357,8 +344,7 @@ class Master:
         # small systems: one dense product is cheaper than multiply + reduce (numpy call overhead)
         dense = [np.hstack([np.diag(wrot[r, j]) for j in range(3)]) for r in range(3)] if nin <= 64 else None
         self._check_finite(t0)
-        if logger is not None:
-            logger.write(t0, buf[:log_end] if log_idx is None else buf[log_idx])
+        self._log_point(t0, log_idx)
 
         names_order = self.schedule.gs_order if gs else self.names
         steps = []
@@ -420,18 +406,46 @@ class Master:
                 buf[self.slot_residual] = res
                 if res > max_res:
                     max_res = res
-            s = buf.dot(buf)  # NaN or Inf anywhere makes it non-finite (overflow is re-checked)
-            if s - s != 0.0:
-                self._check_finite(t)
-            if logger is not None and (n + 1) % dec == 0:
-                logger.write(t, buf[:log_end] if log_idx is None else buf[log_idx])
-            if progress is not None and n % 1000 == 0:
-                progress(t)
+            self._point_done(n, t, log_idx, progress)
+        return self._finish(stats, wall0, n_steps, h, max_res)
+
+    def _point_done(self, n: int, t: float, log_idx, progress) -> None:
+        """After the evaluation at a new point: the finite check, the log, progress."""
+        buf = self.buf
+        s = buf.dot(buf)  # NaN or Inf anywhere makes it non-finite (overflow is re-checked)
+        if s - s != 0.0:
+            self._check_finite(t)
+        if (n + 1) % self.orch.decimation == 0:
+            self._log_point(t, log_idx)
+        if progress is not None and n % 1000 == 0:
+            progress(t)
+
+    def _log_point(self, t: float, log_idx) -> None:
+        if self.logger is not None:
+            self.logger.write(t, self.buf[:self.n_signals + 2] if log_idx is None else self.buf[log_idx])
+
+    @staticmethod
+    def _finish(stats: RunStats, wall0: float, n_steps: int, h: float, max_res: float) -> RunStats:
         stats.wall_time = _time.perf_counter() - wall0
         stats.steps = n_steps
         stats.sim_time = n_steps * h
         stats.max_loop_residual = max_res
         return stats
+
+    def _grid(self):
+        """(t0, h, number of steps, external inputs at the points, at each step's use point)."""
+        orch = self.orch
+        t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
+        n_steps = int(math.floor((t1 - t0) / h + 1e-9))
+        if n_steps < 1:
+            raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
+        tr_at = tr_step = None
+        if len(self.track_pos):
+            grid = t0 + h * np.arange(n_steps + 1)
+            tr_at = self.track.values(grid)
+            mid = self.theta[self.track_pos] < 1.0
+            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * h), tr_at[1:])
+        return t0, h, n_steps, tr_at, tr_step
 
     def _start_point(self, track_values) -> int:
         """Consistent state at the start time: undriven inputs set once, track values, algebraic
