@@ -196,18 +196,30 @@ class Master:
         if self.algorithm == "gauss-seidel":
             stepped = set()
             consumed = {s for c in orch.connections for s in c.sources}
-            for i in sched.gs_order:
+            ends, order = {}, sched.gs_order
+            for i in order:
                 fresh = []
                 for n in in_order[i]:
                     srcs = sources.get(f"{i}.{n}", [])
                     if len(srcs) == 1:
                         j, var = srcs[0].split(".", 1)
                         if j in stepped and var in sched.state_outputs[j]:
-                            fresh.append((in_pos[slot[f"{i}.{n}"]], slot[srcs[0]]))
-                end = [(p, s) for p, s in fresh if self.theta[p] == 1.0]
-                mid = [(p, s) for p, s in fresh if self.theta[p] != 1.0]
-                self.step_ops[i]["fresh_end"] = (np.array([p for p, _ in end], int), np.array([s for _, s in end], int))
-                self.step_ops[i]["fresh_mid"] = (np.array([p for p, _ in mid], int), np.array([s for _, s in mid], int))
+                            fresh.append((in_pos[slot[f"{i}.{n}"]], slot[srcs[0]], j))
+                ends[i] = [f for f in fresh if self.theta[f[0]] == 1.0]
+                mid = [f for f in fresh if self.theta[f[0]] != 1.0]
+                self.step_ops[i]["fresh_mid"] = (np.array([f[0] for f in mid], int), np.array([f[1] for f in mid], int))
+                stepped.add(i)
+            # one gather serves every later instance whose fresh sources have already stepped
+            for k, i in enumerate(order):
+                merged = list(ends[i])
+                if merged:
+                    before = set(order[:k])
+                    for j in order[k + 1:]:
+                        merged += [f for f in ends[j] if f[2] in before]
+                        ends[j] = [f for f in ends[j] if f[2] not in before]
+                self.step_ops[i]["fresh_end"] = (np.array([f[0] for f in merged], int),
+                                                 np.array([f[1] for f in merged], int))
+            for i in order:
                 outs, c0 = self.first_read.get(i, ([], 0))
                 prelim = [o for o in outs if o in sched.state_outputs[i]]
                 assert outs[:len(prelim)] == prelim  # the schedule puts state outputs first
@@ -219,7 +231,6 @@ class Master:
                     e = self.eval_ops[first]
                     if e["sb"] is None and len(prelim) == len(e["outputs"]):
                         self.gs_skip.add(first)
-                stepped.add(i)
         self.ops_init = self._compile(set())
         self.ops_step = self._compile(self.gs_skip)
         self.tear_src = np.array([src_list[0] for src_list in
