@@ -103,7 +103,7 @@ def test_non_finite_signal_stops_run_and_keeps_log(tmp_path, built_fmus):
     assert log.complete and log.time.size >= 2
     t_stop = float(r.stderr.split("at t = ")[1].split(" s")[0])
     assert log.time[-1] == pytest.approx(t_stop)
-    # up to the last step every logged value is finite, and the named signal is non-finite at the end
+    # up to the last step every logged value is finite and bounded; the named signal ran away at the end
     import numpy as np
-    assert all(np.all(np.isfinite(x[:-1])) for x in log.signals.values())
-    assert not np.isfinite(log[first][-1])
+    assert all(np.all(np.isfinite(x[:-1]) & (np.abs(x[:-1]) <= 1e100)) for x in log.signals.values())
+    assert not np.abs(log[first][-1]) <= 1e100

@@ -25,7 +25,7 @@ def test_explicit_jacobi_diverges_on_A2(tmp_path, built_fmus):
     r = cosim_cli("run", ORCH / "one_wheel_train_A2.json", "--algorithm", "jacobi", "-o", out)
     assert r.returncode == 3, r.stderr
     line = r.stderr.strip()
-    assert len(line.splitlines()) == 1 and "became" in line and "first non-finite" in line
+    assert len(line.splitlines()) == 1 and "became" in line and ("first non-finite" in line or "first diverging" in line)
     log = read(out)
     assert log.complete and log.time[-1] < 0.5  # stopped early, log readable up to there
 

@@ -83,3 +83,18 @@ def test_inerter_reduces_rms_sprung_acceleration_like_the_paper(tmp_path, built_
          for f in ("quarter_car_passive.json", "quarter_car_parallel_inerter.json")]
     change = 100 * (a[1] - a[0]) / a[0]
     assert change == pytest.approx(-2.03, abs=0.1)
+
+
+@pytest.mark.parametrize("b,stable", [(35.0, True), (45.0, False)])
+def test_explicit_stability_limit_of_the_inerter_loop(b, stable, tmp_path, built_fmus):
+    """With the torn acceleration held (extrapolation 0) the loop a → F → a has gain
+    b (1/m_s + 1/m_u): stable below 1, i.e. b < 39.7 kg on the 001 quarter car."""
+    limit = 1.0 / (1 / 317.5 + 1 / 45.4)
+    assert (b < limit) == stable
+    from conftest import cosim_cli
+
+    r = cosim_cli("run", ORCH / "quarter_car_parallel_inerter.json", "--no-log", "--set", f"strut.b={b}",
+                  "--extrapolation", "0", "--algorithm", "jacobi")
+    assert (r.returncode == 0) == stable, r.stderr
+    if not stable:
+        assert "diverging" in r.stderr or "non-finite" in r.stderr

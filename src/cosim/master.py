@@ -59,6 +59,9 @@ class RunStats:
         return 1e6 * self.wall_time / max(self.steps, 1)
 
 
+DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
+
+
 def theta(name: str) -> float:
     """Where in a step an input is used: forces and moments at mid-step, the rest at its end."""
     return 0.5 if name.rsplit(".", 1)[-1] in ("F", "M") else 1.0
@@ -423,8 +426,8 @@ class Master:
     def _point_done(self, n: int, t: float, log_idx, progress) -> None:
         """After the evaluation at a new point: the finite check, the log, progress."""
         buf = self.buf
-        s = buf.dot(buf)  # NaN or Inf anywhere makes it non-finite (overflow is re-checked)
-        if s - s != 0.0:
+        # NaN or Inf anywhere makes the sum of squares non-finite; a run-away beyond 1e100 makes it huge
+        if not buf.dot(buf) < 1e200:
             self._check_finite(t)
         if (n + 1) % self.orch.decimation == 0:
             self._log_point(t, log_idx)
@@ -499,7 +502,8 @@ class Master:
 
     def _check_finite(self, t: float) -> None:
         buf = self.buf
-        bad = ~np.isfinite(buf[: self.n_signals])
+        x = buf[: self.n_signals]
+        bad = ~np.isfinite(x) | (np.abs(x) > DIVERGED)
         if not bad.any():
             return
         first = None  # the first non-finite signal in evaluation order is where it started
@@ -517,5 +521,6 @@ class Master:
         if self.logger is not None:
             log_idx = self._log_index()
             self.logger.write(t, buf[: self.n_signals + 2] if log_idx is None else buf[log_idx])
-        raise SimulationStopped(f"signal {first[0]} became {first[1]} at t = {t:.6g} s (the first non-finite "
+        what = "non-finite" if not np.isfinite(first[1]) else f"diverging (|value| > {DIVERGED:g})"
+        raise SimulationStopped(f"signal {first[0]} became {first[1]:.6g} at t = {t:.6g} s (the first {what} "
                                 f"signal); the run stopped and the log holds everything up to that point")
