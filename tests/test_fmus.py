@@ -132,7 +132,7 @@ def test_strut_fmu_steady_state_force_matches_the_impedance(built_fmus):
 def test_network_errors_are_clear():
     with pytest.raises(net.NetworkError, match="parentheses"):
         net.parse("k || c + b")
-    with pytest.raises(net.NetworkError, match="must start with k"):
+    with pytest.raises(net.NetworkError, match="must start with one of k"):
         net.parse("k || m")
 
 

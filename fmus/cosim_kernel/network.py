@@ -63,9 +63,12 @@ def expand_layout(text: str) -> str:
     return LAYOUTS.get(text.strip(), text)
 
 
-def parse(text: str):
-    """Parse a network expression into a tree of Element / Combination."""
-    src = expand_layout(text)
+def parse(text: str, letters: str = "kcb", layouts: dict | None = None):
+    """Parse a network expression into a tree of Element / Combination.
+
+    ``letters``: the allowed first letters of element names (``kcb`` mechanical, ``RLC``
+    electrical); ``layouts``: named expressions (default: the mechanical layouts)."""
+    src = (LAYOUTS if layouts is None else layouts).get(text.strip(), text)
     tokens, pos = [], 0
     while pos < len(src):
         m = _TOKEN.match(src, pos)
@@ -77,40 +80,43 @@ def parse(text: str):
         pos = m.end()
     if not tokens:
         raise NetworkError("network is empty; expected e.g. 'k || c || b'")
-    tree, i = _parse_expr(tokens, 0, text)
+    tree, i = _parse_expr(tokens, 0, text, letters)
     if i != len(tokens):
         raise NetworkError(f"network {text!r}: unexpected {tokens[i]!r}")
     return tree
 
 
-def _parse_expr(tokens, i, text):
+def _parse_expr(tokens, i, text, letters):
     parts = []
     op = None
-    node, i = _parse_atom(tokens, i, text)
+    node, i = _parse_atom(tokens, i, text, letters)
     parts.append(node)
     while i < len(tokens) and tokens[i] in ("+", "||"):
         this = "series" if tokens[i] == "+" else "parallel"
         if op is not None and this != op:
             raise NetworkError(f"network {text!r}: mixing '+' and '||' needs parentheses")
         op = this
-        node, i = _parse_atom(tokens, i + 1, text)
+        node, i = _parse_atom(tokens, i + 1, text, letters)
         parts.append(node)
     if op is None:
         return parts[0], i
     return Combination(op, tuple(parts)), i
 
 
-def _parse_atom(tokens, i, text):
+def _parse_atom(tokens, i, text, letters):
     if i >= len(tokens):
         raise NetworkError(f"network {text!r}: ends where an element was expected")
     tok = tokens[i]
     if tok == "(":
-        node, i = _parse_expr(tokens, i + 1, text)
+        node, i = _parse_expr(tokens, i + 1, text, letters)
         if i >= len(tokens) or tokens[i] != ")":
             raise NetworkError(f"network {text!r}: missing ')'")
         return node, i + 1
-    if tok[0] not in "kcb":
-        raise NetworkError(f"network {text!r}: element {tok!r} must start with k (spring), c (damper) or b (inerter)")
+    if tok[0] not in letters:
+        kinds = {"k": "k (spring)", "c": "c (damper)", "b": "b (inerter)", "R": "R (resistor)",
+                 "L": "L (inductor)", "C": "C (capacitor)"}
+        names = ", ".join(kinds.get(x, x) for x in letters)
+        raise NetworkError(f"network {text!r}: element {tok!r} must start with one of {names}")
     return Element(tok), i + 1
 
 

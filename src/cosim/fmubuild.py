@@ -29,7 +29,8 @@ from xml.etree import ElementTree as ET
 from cosim.errors import CosimError
 
 # name -> script; "contact" is the same point contact as "tyre" (e.g. the vertical rail-wheel contact)
-BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre"}
+BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
+            "mechatronic": "cosim_mechatronic"}
 BUILD_FORMAT = 1
 
 

@@ -1,0 +1,191 @@
+"""Mechatronic strut: ball-screw inerter b_m, damping c_m, parallel spring k and a
+permanent-magnet machine whose terminals see a swappable electrical circuit Z_e.
+
+Admittance (002 paper, eq. 1): Y(s) = F/v = b_m s + c_m + K_m / (R_a + s L_a + Z_e(s)),
+plus the parallel spring k/s.  Terminals ``top`` and ``bottom`` on axis z as for the
+passive strut (extension δ = x_top − x_bottom, ``force`` tension-positive, the top body
+feels −force).  K_m [N²/(A²)·Ω… = V·N/(A·m)] is split into equal EMF and force constants
+K = sqrt(K_m): back-EMF e = K·δ' [V], machine force K·i [N].
+
+Circuits ``circuit1`` … ``circuit3`` (strings), selected by the input ``circuit``
+(1, 2, 3; changes take effect at the next step):
+
+* ``EXPR; NAME=VALUE, …`` — a netlist of R…, L…, C… with ``+`` series and ``||`` parallel,
+  e.g. ``(C + (R2 || R3)) || (L + R1); C=5.8875e-7, L=0.1717, R1=5.0954e-3, R2=180.91, R3=1.7345e6``
+  (the 002 paper's eq. 3 circuit for Z_e^sy);
+* ``tf: n2 n1 n0 / d2 d1 d0`` — Z_e = N(s)/D(s) [Ω], coefficients highest power first;
+* ``open`` (Z_e = ∞, no current) or ``short`` (Z_e = 0).
+
+On a switch the new circuit starts from the same machine current and, for elements of
+the same name, the same inductor currents and capacitor voltages.  Electrical states are
+integrated exactly (matrix exponential) for e linear over the step.
+
+Outputs besides the forces: ``current`` [A], ``voltage`` [V] across Z_e, ``power`` [W]
+the machine delivers to the circuit (e·i), ``work`` [J] done on the strut by its
+terminals, ``energy_stored`` [J] (½ b_m δ'² + ½ k δ² + inductors and capacitors) and
+``energy_dissipated`` [J] (c_m and resistors).  For a transfer-function circuit Z_e's
+own storage is unknown: its energy counts as dissipated.
+"""
+import numpy as np
+
+from cosim_kernel import circuit as cc
+from cosim_kernel.slave import PortSlave
+
+TERMINALS = ("top", "bottom")
+KINEMATIC = tuple(f"{t}.z.{q}" for t in TERMINALS for q in "xva")
+N_CIRCUITS = 3
+
+
+def parse_circuit(text: str, Ra: float, La: float) -> cc.Circuit:
+    t = text.strip()
+    if t.lower() == "open":
+        return cc.Circuit(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0, {"i": np.zeros(1)}, None, None)
+    if t.lower() == "short":
+        return cc.from_transfer_function([0.0], [1.0], Ra, La)
+    if t.lower().startswith("tf:"):
+        body = t[3:]
+        if "/" not in body:
+            raise ValueError(f"circuit {text!r}: expected 'tf: n... / d...'")
+        num, den = body.split("/", 1)
+        try:
+            return cc.from_transfer_function([float(x) for x in num.split()], [float(x) for x in den.split()],
+                                             Ra, La)
+        except ValueError as e:
+            raise ValueError(f"circuit {text!r}: {e}") from None
+    expr, _, vals = t.partition(";")
+    values = {}
+    for item in filter(None, (v.strip() for v in vals.split(","))):
+        name, eq, value = item.partition("=")
+        if not eq:
+            raise ValueError(f"circuit {text!r}: expected NAME=VALUE, got {item!r}")
+        values[name.strip()] = float(value)
+    try:
+        return cc.from_netlist(expr, values, Ra, La)
+    except (cc.CircuitError, ValueError) as e:
+        raise ValueError(f"circuit {text!r}: {e}") from None
+
+
+class CosimMechatronic(PortSlave):
+    author = "cosim"
+    description = "Mechatronic strut: ball-screw inerter + PM machine with a swappable circuit (axis z)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("b_m", 0.0, "ball-screw inertance", "kg")
+        self.parameter("c_m", 0.0, "mechanical damping", "N.s/m")
+        self.parameter("k", 0.0, "parallel spring", "N/m")
+        self.parameter("K_m", 70560.0, "machine constant K_e*K_f (002 paper)")
+        self.parameter("R_a", 2.3, "armature resistance", "Ohm")
+        self.parameter("L_a", 0.7e-3, "armature inductance", "H")
+        for n in range(1, N_CIRCUITS + 1):
+            self.parameter(f"circuit{n}", "open", f"circuit {n}: netlist, 'tf: num / den', open or short")
+        for name in KINEMATIC:
+            self.input(name, 0.0, "terminal motion", {"x": "m", "v": "m/s", "a": "m/s2"}[name[-1]])
+        self.input("circuit", 1.0, "active circuit (1, 2, 3)")
+        self.output("top.z.F", lambda: -self.force(), KINEMATIC, "force on the top body", "N")
+        self.output("bottom.z.F", self.force, KINEMATIC, "force on the bottom body", "N")
+        self.output("force", self.force, KINEMATIC, "strut force, tension positive", "N")
+        self.output("deflection", self.delta, ("top.z.x", "bottom.z.x"), "extension x_top - x_bottom", "m")
+        self.output("current", self.current, ("top.z.v", "bottom.z.v"), "machine current", "A")
+        self.output("voltage", self.voltage, ("top.z.v", "bottom.z.v"), "voltage across Z_e", "V")
+        self.output("power", lambda: self.emf() * self.current(), ("top.z.v", "bottom.z.v"),
+                    "electrical power into the circuit", "W")
+        self.output("work", lambda: self.work, (), "work done on the strut", "J")
+        self.output("energy_stored", self.stored, ("top.z.x", "bottom.z.x", "top.z.v", "bottom.z.v"),
+                    "energy stored now", "J")
+        self.output("energy_dissipated", lambda: self.dissipated, (), "energy dissipated so far", "J")
+        self.output("active_circuit", lambda: float(self.active + 1), (), "circuit in use")
+        self.initialise()
+
+    # -- set-up --------------------------------------------------------------------
+    def initialise(self):
+        p = self.p
+        if p["K_m"] < 0 or p["R_a"] < 0 or not p["L_a"] > 0:
+            raise ValueError("need K_m >= 0, R_a >= 0 and L_a > 0")
+        self.K = float(np.sqrt(p["K_m"]))
+        self.circuits = [parse_circuit(p[f"circuit{n}"], p["R_a"], p["L_a"]) for n in range(1, N_CIRCUITS + 1)]
+        self.integrators = [cc.Integrator(c) for c in self.circuits]
+        self.active = self._requested()
+        self.x = np.zeros(self.circuits[self.active].n)
+        self.work = 0.0
+        self.dissipated = 0.0
+        self.prev = self._point()
+
+    def _requested(self) -> int:
+        return int(min(max(round(self.u["circuit"]), 1), N_CIRCUITS)) - 1
+
+    # -- physics at the current point ------------------------------------------------
+    def delta(self):
+        return self.u["top.z.x"] - self.u["bottom.z.x"]
+
+    def rate(self):
+        return self.u["top.z.v"] - self.u["bottom.z.v"]
+
+    def emf(self):
+        return self.K * self.rate()
+
+    def current(self):
+        c = self.circuits[self.active]
+        return c.current(self.x, self.emf()) if c.n else float(c.D * self.emf())
+
+    def voltage(self):
+        c = self.circuits[self.active]
+        return c.quantity("v_terminal", self.x, self.emf()) if "v_terminal" in c.quantities else 0.0
+
+    def force(self):
+        u, p = self.u, self.p
+        return (p["k"] * self.delta() + p["c_m"] * self.rate() + p["b_m"] * (u["top.z.a"] - u["bottom.z.a"])
+                + self.K * self.current())
+
+    def stored(self):
+        c = self.circuits[self.active]
+        e = self.emf()
+        electric = c.energy_stored(self.x, e)
+        if electric is None:  # transfer function: only the armature inductance is known
+            electric = 0.5 * self.p["L_a"] * self.current() ** 2
+        return 0.5 * self.p["b_m"] * self.rate() ** 2 + 0.5 * self.p["k"] * self.delta() ** 2 + electric
+
+    def _dissipation_rate(self):
+        c = self.circuits[self.active]
+        e = self.emf()
+        pd = c.power_dissipated(self.x, e)
+        if pd is None:  # transfer function: what is not in L_a counts as dissipated
+            i = self.current()
+            pd = e * i - self.p["L_a"] * i * self._di_dt(e)
+        return self.p["c_m"] * self.rate() ** 2 + pd
+
+    def _di_dt(self, e):
+        c = self.circuits[self.active]
+        if not c.n:
+            return 0.0
+        return float(c.C @ (c.A @ self.x + c.B * e))
+
+    def _point(self):
+        return {"e": self.emf(), "P": self.force() * self.rate(), "D": self._dissipation_rate()}
+
+    # -- stepping ----------------------------------------------------------------------
+    def do_step(self, current_time, step_size):
+        h = step_size
+        e0 = self.prev["e"]
+        want = self._requested()
+        if want != self.active:
+            known = self.circuits[self.active].known_quantities(self.x, e0) if self.circuits[self.active].n else {}
+            self.active = want
+            self.x = self.circuits[want].state_for(known, e0)
+        e1 = self.emf()
+        self.x = self.integrators[self.active].step(self.x, e0, e1, h)
+        now = self._point()
+        self.work += 0.5 * h * (self.prev["P"] + now["P"])
+        self.dissipated += 0.5 * h * (self.prev["D"] + now["D"])
+        self.prev = now
+        self.time = current_time + step_size
+        return True
+
+    def internal_state(self):
+        return {"x": self.x.copy(), "active": self.active, "work": self.work, "dissipated": self.dissipated,
+                "prev": dict(self.prev)}
+
+    def restore_internal_state(self, s):
+        self.x = np.array(s["x"], dtype=float)
+        self.active, self.work, self.dissipated = s["active"], s["work"], s["dissipated"]
+        self.prev = dict(s["prev"])
