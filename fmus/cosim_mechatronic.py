@@ -23,8 +23,10 @@ integrated exactly (matrix exponential) for e linear over the step.
 Outputs besides the forces: ``current`` [A], ``voltage`` [V] across Z_e, ``power`` [W]
 the machine delivers to the circuit (e·i), ``work`` [J] done on the strut by its
 terminals, ``energy_stored`` [J] (½ b_m δ'² + ½ k δ² + inductors and capacitors) and
-``energy_dissipated`` [J] (c_m and resistors).  For a transfer-function circuit Z_e's
-own storage is unknown: its energy counts as dissipated.
+``energy_dissipated`` [J] (c_m and resistors).  For a transfer-function circuit Z_e the
+storage comes from the positive-real lemma (a passive realisation's xᵀPx); if none is
+found its energy counts as dissipated.  At a switch, energy left in elements that leave
+the circuit counts as dissipated (new elements start empty), so work = stored + dissipated.
 """
 import numpy as np
 
@@ -137,12 +139,15 @@ class CosimMechatronic(PortSlave):
         return (p["k"] * self.delta() + p["c_m"] * self.rate() + p["b_m"] * (u["top.z.a"] - u["bottom.z.a"])
                 + self.K * self.current())
 
+    def _electric_energy(self, c, x, e):
+        stored = c.energy_stored(x, e)
+        if stored is None:  # Z_e's storage unknown: only the armature inductance is counted
+            i = c.current(x, e) if c.n else 0.0
+            stored = 0.5 * self.p["L_a"] * i * i
+        return stored
+
     def stored(self):
-        c = self.circuits[self.active]
-        e = self.emf()
-        electric = c.energy_stored(self.x, e)
-        if electric is None:  # transfer function: only the armature inductance is known
-            electric = 0.5 * self.p["L_a"] * self.current() ** 2
+        electric = self._electric_energy(self.circuits[self.active], self.x, self.emf())
         return 0.5 * self.p["b_m"] * self.rate() ** 2 + 0.5 * self.p["k"] * self.delta() ** 2 + electric
 
     def _dissipation_rate(self):
@@ -169,9 +174,13 @@ class CosimMechatronic(PortSlave):
         e0 = self.prev["e"]
         want = self._requested()
         if want != self.active:
-            known = self.circuits[self.active].known_quantities(self.x, e0) if self.circuits[self.active].n else {}
+            old = self.circuits[self.active]
+            known = old.known_quantities(self.x, e0) if old.n else {}
+            before = self._electric_energy(old, self.x, e0)
             self.active = want
             self.x = self.circuits[want].state_for(known, e0)
+            # what stays in elements that left the circuit is gone from the system: count it dissipated
+            self.dissipated += before - self._electric_energy(self.circuits[want], self.x, e0)
         e1 = self.emf()
         self.x = self.integrators[self.active].step(self.x, e0, e1, h)
         now = self._point()

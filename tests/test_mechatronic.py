@@ -89,9 +89,14 @@ def test_energy_balance_with_a_circuit_switch():
     # would open the balance: the uncharged capacitor starts empty, the inductor keeps its current
 
 
-def test_switching_between_table5_circuits_stays_finite():
+def test_switching_between_table5_circuits_closes_the_energy_balance():
+    """Two of the 002 paper's Table 5 circuits (MS1), switched mid-run: no NaN, and the work in
+    equals stored + dissipated (Z_e's storage from the positive-real lemma) within 0.5 %."""
     params = {"b_m": 139.8, "c_m": 8182.7,
-              "circuit1": "tf: 2.983e7 3.072e7 6.090e7 / 1 7.607e7 7.165e7",   # 002 Table 5, Q_px (MS1)
-              "circuit2": "tf: 3.469e7 8.647e7 6.120e7 / 1 9.686e7 9.996e7"}   # 002 Table 5, Q_py (MS1)
-    _, out = run(params, 5.0, 1.0, h=1e-4, switch_at=0.5)
+              "circuit1": "tf: 2.983e7 3.072e7 6.090e7 / 1 7.607e7 7.165e7",   # Table 5, Q_px
+              "circuit2": "tf: 3.469e7 8.647e7 6.120e7 / 1 9.686e7 9.996e7"}   # Table 5, Q_py
+    _, out = run(params, 5.0, 1.0, h=1e-4, switch_at=0.5, from_rest=True)
     assert np.all(np.isfinite(out))
+    work, stored, dissipated = out[-1, 1], out[-1, 2], out[-1, 3]
+    assert abs(work - (stored + dissipated)) <= 0.005 * abs(work)
+    assert np.all(np.diff(out[:, 3]) >= -1e-9 * abs(work))  # dissipation never runs backwards

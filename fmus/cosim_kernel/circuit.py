@@ -271,7 +271,45 @@ def from_transfer_function(num, den, Ra: float, La: float) -> Circuit:
     q_i[0] = 1.0
     q_v = np.zeros(n + 2)  # voltage across Z_e: Cz x + Dz i
     q_v[0], q_v[1:n + 1] = Dz, Cz
-    return Circuit(A, B, C, 0.0, {"i": q_i, "v_terminal": q_v}, None, None)
+    P_store, M_diss = _passive_storage(Az, Bz, Cz, Dz)
+    S = D = None
+    if P_store is not None:  # energies over [i, x, e]: ½ L_a i² + xᵀPx, R_a i² + Z_e's dissipation
+        S = np.zeros((n + 2, n + 2))
+        S[0, 0] = 0.5 * La
+        S[1:n + 1, 1:n + 1] = P_store
+        D = np.zeros((n + 2, n + 2))
+        D[0, 0] = Ra
+        order = [*range(1, n + 1), 0]  # M_diss is over [x, i]
+        for a, ia in enumerate(order):
+            for b, ib in enumerate(order):
+                D[ia, ib] += M_diss[a, b]
+    return Circuit(A, B, C, 0.0, {"i": q_i, "v_terminal": q_v}, D, S)
+
+
+def _passive_storage(A, B, C, D):
+    """A storage function V = xᵀPx of the impedance v = Z(s) i (positive-real lemma).
+
+    With D > 0, P solves Aᵀ P + P A + (P B − Cᵀ/2) D⁻¹ (Bᵀ P − C/2) = 0; then the
+    dissipation rate v·i − dV/dt = [x, i]ᵀ M [x, i] with M ⪰ 0 — the energy Z_e stores and
+    the energy it dissipates.  Returns (P, M), or (None, None) when no such P is found (the
+    circuit's own storage is then unknown and its energy counts as dissipated)."""
+    from scipy.linalg import solve_continuous_are
+
+    n = A.shape[0]
+    if n == 0 or not D > 0:
+        return (np.zeros((0, 0)), np.array([[D]])) if n == 0 and D >= 0 else (None, None)
+    Bm, Cm = B.reshape(n, 1), C.reshape(1, n)
+    try:
+        P = solve_continuous_are(A, Bm, np.zeros((n, n)), np.array([[-D]]), s=-Cm.T / 2)
+    except (ValueError, np.linalg.LinAlgError):
+        return None, None
+    P = 0.5 * (P + P.T)
+    M = np.block([[-(A.T @ P + P @ A), (Cm.T - 2 * P @ Bm) / 2], [(Cm - 2 * Bm.T @ P) / 2, np.array([[D]])]])
+    scale = max(np.abs(M).max(), 1e-300)
+    if np.linalg.eigvalsh(P).min() < -1e-9 * max(np.abs(P).max(), 1e-300) or \
+            np.linalg.eigvalsh(M).min() < -1e-9 * scale:
+        return None, None
+    return P, M
 
 
 def impedance_of_netlist(expr: str, values: dict, omega) -> np.ndarray:
