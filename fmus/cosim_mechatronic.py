@@ -39,32 +39,10 @@ N_CIRCUITS = 3
 
 
 def parse_circuit(text: str, Ra: float, La: float) -> cc.Circuit:
-    t = text.strip()
-    if t.lower() == "open":
-        return cc.Circuit(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0, {"i": np.zeros(1)}, None, None)
-    if t.lower() == "short":
-        return cc.from_transfer_function([0.0], [1.0], Ra, La)
-    if t.lower().startswith("tf:"):
-        body = t[3:]
-        if "/" not in body:
-            raise ValueError(f"circuit {text!r}: expected 'tf: n... / d...'")
-        num, den = body.split("/", 1)
-        try:
-            return cc.from_transfer_function([float(x) for x in num.split()], [float(x) for x in den.split()],
-                                             Ra, La)
-        except ValueError as e:
-            raise ValueError(f"circuit {text!r}: {e}") from None
-    expr, _, vals = t.partition(";")
-    values = {}
-    for item in filter(None, (v.strip() for v in vals.split(","))):
-        name, eq, value = item.partition("=")
-        if not eq:
-            raise ValueError(f"circuit {text!r}: expected NAME=VALUE, got {item!r}")
-        values[name.strip()] = float(value)
     try:
-        return cc.from_netlist(expr, values, Ra, La)
-    except (cc.CircuitError, ValueError) as e:
-        raise ValueError(f"circuit {text!r}: {e}") from None
+        return cc.parse(text, Ra, La)
+    except cc.CircuitError as e:
+        raise ValueError(str(e)) from None
 
 
 class CosimMechatronic(PortSlave):

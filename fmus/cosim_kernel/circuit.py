@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim_kernel import network as net
+from . import network as net
 
 
 LEAK_OHM = 1e9  # parallel to each inductor (see from_netlist)
@@ -340,3 +340,37 @@ class Integrator:
         if self.hold is None:
             return x
         return self.hold.step(x, e0, e1, h)
+
+
+def parse(text: str, Ra: float, La: float) -> Circuit:
+    """A circuit from its text: ``EXPR; NAME=VALUE, …`` (netlist), ``tf: n… / d…``
+    (Z_e = N/D, highest power first), ``open`` (Z_e = ∞) or ``short`` (Z_e = 0)."""
+    t = text.strip()
+    if t.lower() == "open":
+        return Circuit(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0, {"i": np.zeros(1)},
+                       np.zeros((1, 1)), np.zeros((1, 1)))
+    if t.lower() == "short":
+        return from_transfer_function([0.0], [1.0], Ra, La)
+    if t.lower().startswith("tf:"):
+        body = t[3:]
+        if "/" not in body:
+            raise CircuitError(f"circuit {text!r}: expected 'tf: n... / d...'")
+        num, den = body.split("/", 1)
+        try:
+            return from_transfer_function([float(x) for x in num.split()], [float(x) for x in den.split()], Ra, La)
+        except ValueError as e:
+            raise CircuitError(f"circuit {text!r}: {e}") from None
+    expr, _, vals = t.partition(";")
+    values = {}
+    for item in filter(None, (v.strip() for v in vals.split(","))):
+        name, eq, value = item.partition("=")
+        if not eq:
+            raise CircuitError(f"circuit {text!r}: expected NAME=VALUE, got {item!r}")
+        try:
+            values[name.strip()] = float(value)
+        except ValueError:
+            raise CircuitError(f"circuit {text!r}: {name.strip()} = {value.strip()!r} is not a number") from None
+    try:
+        return from_netlist(expr, values, Ra, La)
+    except net.NetworkError as e:
+        raise CircuitError(f"circuit {text!r}: {e}") from None

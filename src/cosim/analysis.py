@@ -96,3 +96,43 @@ def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int =
             if ok and not any(abs(m["frequency_hz"] - f) < 0.02 * f for m in found):
                 found.append({"frequency_hz": float(f), "damping_ratio": float(z), "level": level})
     return sorted(found, key=lambda m: m["frequency_hz"])
+
+
+def frf_h1(t, x, y, segment: float | None = None):
+    """H1 estimate of the frequency response y/x from uniformly sampled signals.
+
+    ``segment`` [s]: Welch cross- and auto-spectra with Hann windows of that length and 50 %
+    overlap (averaging for noisy steady excitation); None: the whole record as one segment
+    without a window, exact for a record that starts and ends at rest (a tapered chirp), where
+    a window would bias a stiffness seen through its inertance.  H1 = S_xy / S_xx is unbiased
+    by noise on y.  Returns (f [Hz], H, coherence; coherence is 1 for a single segment)."""
+    from scipy.signal import coherence, csd, welch
+
+    t = np.asarray(t, dtype=float)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if segment is None:
+        kw = dict(fs=fs, nperseg=len(t), window="boxcar", detrend=False)
+    else:
+        kw = dict(fs=fs, nperseg=min(len(t), int(round(segment * fs))))
+    f, sxy = csd(x, y, **kw)
+    _, sxx = welch(x, **kw)
+    _, coh = coherence(x, y, **kw) if segment is not None else (None, np.ones(len(f)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = sxy / sxx
+    return f, H, coh
+
+
+def fit_parallel_kcb(f, H):
+    """Least-squares k [N/m], c [N·s/m], b [kg] of a parallel spring-damper-inerter strut,
+    G(jω) = k − b ω² + j c ω, fitted to the complex frequency response H [N/m] at f [Hz]
+    (relative error weighting)."""
+    w = 2 * np.pi * np.asarray(f, dtype=float)
+    H = np.asarray(H, dtype=complex)
+    wt = 1.0 / np.maximum(np.abs(H), 1e-300)
+    A = np.zeros((2 * len(w), 3))
+    A[: len(w), 0] = wt  # k (real part)
+    A[: len(w), 2] = -w * w * wt  # b
+    A[len(w):, 1] = w * wt  # c (imaginary part)
+    rhs = np.concatenate([H.real * wt, H.imag * wt])
+    k, c, b = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    return float(k), float(c), float(b)

@@ -86,6 +86,16 @@ def _cmd_modes(args) -> int:
     return 0
 
 
+def _cmd_identify(args) -> int:
+    from cosim import identify
+
+    plot = args.plot or str(Path(args.log).with_suffix("")) + "_bode.png"
+    res = identify.identify(args.log, args.displacement, args.force, args.strut, fit=args.fit,
+                            band=tuple(args.band) if args.band else None, segment=args.segment, plot=plot)
+    print(json.dumps(res, indent=2) if args.json else identify.format_table(res))
+    return 0
+
+
 def _cmd_flagship(args) -> int:
     from cosim import review
 
@@ -168,6 +178,18 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("--levels", type=int, default=4, help="sampling-rate levels (each decimates by 8)")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=_cmd_modes)
+
+    d = sub.add_parser("identify", help="strut frequency response F/x from a rig log, k/c/b fit, Bode plot")
+    d.add_argument("log")
+    d.add_argument("--displacement", default="rig.x")
+    d.add_argument("--force", default="rig.load_cell")
+    d.add_argument("--strut", default="strut", help="instance whose admittance is compared")
+    d.add_argument("--fit", choices=["kcb", "none"], default="kcb", help="fit a parallel k, c, b (or none)")
+    d.add_argument("--band", nargs=2, type=float, metavar=("F0", "F1"), help="frequency band [Hz]")
+    d.add_argument("--segment", type=float, help="Welch segment [s] (default: the whole record, no window)")
+    d.add_argument("--plot", help="Bode plot file (PNG or SVG; default LOG_bode.png)")
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(func=_cmd_identify)
 
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")
     f.add_argument("--out", default="out", help="folder for the MCAP logs")

@@ -30,7 +30,7 @@ from cosim.errors import CosimError
 
 # name -> script; "contact" is the same point contact as "tyre" (e.g. the vertical rail-wheel contact)
 BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
-            "mechatronic": "cosim_mechatronic"}
+            "mechatronic": "cosim_mechatronic", "rig": "cosim_rig"}
 BUILD_FORMAT = 1
 
 

@@ -1,0 +1,153 @@
+"""Test-rig motor: drives the moving terminal of a strut (the other terminal fixed) and reads
+a load cell, like the strut test platforms of the 000 and 002 papers.
+
+Ports (axis z): ``moving`` (outputs x/v/a of the actuator [m, m/s, m/s²], input F, the
+strut's force on it [N]) and ``fixed`` (outputs zero motion, input F, the force on the
+load cell).  Connect them to the strut's terminals, e.g. ``rig.fixed.z`` ↔ ``strut.top.z``
+and ``rig.moving.z`` ↔ ``strut.bottom.z``.
+
+``profile`` of the commanded displacement x_cmd [m] (``amplitude`` A):
+
+* ``sine``: A sin(2π f t), ``frequency`` f [Hz];
+* ``chirp``: A sin(φ(t)), frequency rising linearly from ``f0`` to ``f1`` [Hz] over ``duration`` [s],
+  faded in and out over ``taper`` [s] (then at rest after ``duration``);
+* ``multisine``: Σ A sin(2π f_k t + φ_k), ``frequencies`` "f1 f2 …" [Hz], phases random (``seed``);
+* ``step``: A from ``t_step`` [s] on;
+* ``file``: CSV ``file`` of ``time [s], x [m]`` rows (linear between rows).
+
+Position servo: x'' = ω²(x_cmd − x) − 2ζω x' with ω = 2π·``bandwidth`` [Hz] and
+``damping`` ζ, the load compensated by force feed-forward; the command is clipped to
+±``stroke`` [m], and an actuator force beyond ±``force_limit`` [N] (moving mass ``m_a``
+[kg]) saturates the motion.  Outputs ``x_cmd``, ``x``, ``load_cell`` [N] (the strut's force
+on the fixed end along z: with the fixed end above, pushing the moving end up by x reads
++G·x, G the strut's dynamic stiffness; plus Gaussian noise ``noise`` [N] from ``seed``) and
+``actuator_force`` [N].
+"""
+import numpy as np
+
+from cosim_kernel.slave import PortSlave
+
+
+class CosimRig(PortSlave):
+    author = "cosim"
+    description = "Strut test rig: position servo with profiles, stroke/force limits, load cell"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("profile", "sine", "sine | chirp | multisine | step | file")
+        self.parameter("amplitude", 0.01, "displacement amplitude", "m")
+        self.parameter("frequency", 2.0, "sine frequency", "Hz")
+        self.parameter("f0", 0.5, "chirp start frequency", "Hz")
+        self.parameter("f1", 15.0, "chirp end frequency", "Hz")
+        self.parameter("duration", 20.0, "chirp duration", "s")
+        self.parameter("taper", 0.0, "chirp fade-in and fade-out (sin² ramps)", "s")
+        self.parameter("frequencies", "0.5 1 2 5 10", "multisine frequencies [Hz]")
+        self.parameter("t_step", 0.0, "step time", "s")
+        self.parameter("file", "", "CSV time [s], x [m] for profile 'file'")
+        self.parameter("bandwidth", 200.0, "servo bandwidth", "Hz")
+        self.parameter("damping", 0.9, "servo damping ratio")
+        self.parameter("stroke", 0.1, "stroke limit (±)", "m")
+        self.parameter("force_limit", 1e6, "actuator force limit (±)", "N")
+        self.parameter("m_a", 5.0, "moving mass of the actuator", "kg")
+        self.parameter("noise", 0.0, "load-cell noise (standard deviation)", "N")
+        self.parameter("seed", 1, "seed of noise and multisine phases")
+        for port in ("moving", "fixed"):
+            self.input(f"{port}.z.F", 0.0, "force on this side", "N")
+        self.output("moving.z.x", lambda: self.x, (), "actuator displacement", "m")
+        self.output("moving.z.v", lambda: self.v, (), "actuator velocity", "m/s")
+        self.output("moving.z.a", lambda: self._acc(self.x, self.v, self.time), (), "actuator acceleration", "m/s2")
+        for q in "xva":
+            self.output(f"fixed.z.{q}", lambda: 0.0, (), "fixed terminal", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
+        self.output("x_cmd", lambda: self.command(self.time), (), "commanded displacement", "m")
+        self.output("x", lambda: self.x, (), "achieved displacement", "m")
+        self.output("load_cell", lambda: self.u["fixed.z.F"] + self.noise_now, ("fixed.z.F",),
+                    "force of the strut on the fixed end along z, with noise", "N")
+        self.output("actuator_force", lambda: self.f_act, (), "actuator force", "N")
+        self.initialise()
+
+    def initialise(self):
+        p = self.p
+        if p["profile"] not in ("sine", "chirp", "multisine", "step", "file"):
+            raise ValueError(f"profile must be sine, chirp, multisine, step or file, got {p['profile']!r}")
+        rng = np.random.default_rng(int(p["seed"]))
+        self.freqs = np.array([float(f) for f in str(p["frequencies"]).split()]) if p["profile"] == "multisine" \
+            else np.zeros(0)
+        self.phases = rng.uniform(0, 2 * np.pi, len(self.freqs))
+        self.table = None
+        if p["profile"] == "file":
+            try:
+                data = np.loadtxt(p["file"], delimiter=",", comments="#", skiprows=1, ndmin=2)
+            except (OSError, ValueError) as e:
+                raise ValueError(f"rig profile file {p['file']!r}: {e}") from None
+            self.table = (data[:, 0], data[:, 1])
+        self.x = float(np.clip(self.command(self.time), -p["stroke"], p["stroke"])) if p["profile"] == "step" \
+            and p["t_step"] <= self.time else 0.0
+        self.v = 0.0
+        self.f_act = 0.0
+        self.noise_now = 0.0
+        self.steps = 0
+
+    def command(self, t: float) -> float:
+        p = self.p
+        A, prof = p["amplitude"], p["profile"]
+        if prof == "sine":
+            x = A * np.sin(2 * np.pi * p["frequency"] * t)
+        elif prof == "chirp":
+            T = max(p["duration"], 1e-12)
+            tc = min(t, T)
+            phase = 2 * np.pi * (p["f0"] * tc + 0.5 * (p["f1"] - p["f0"]) / T * tc * tc)
+            if t > T:
+                phase += 2 * np.pi * p["f1"] * (t - T)
+            x = A * np.sin(phase)
+            ramp = p["taper"]
+            if ramp > 0:  # starts and ends at rest, so the record's spectrum has no edge terms
+                x *= np.sin(0.5 * np.pi * min(1.0, max(0.0, tc / ramp), max(0.0, (T - tc) / ramp))) ** 2 \
+                    if t <= T else 0.0
+        elif prof == "multisine":
+            x = A * float(np.sum(np.sin(2 * np.pi * self.freqs * t + self.phases)))
+        elif prof == "step":
+            x = A if t >= p["t_step"] else 0.0
+        else:
+            x = float(np.interp(t, self.table[0], self.table[1]))
+        return float(np.clip(x, -p["stroke"], p["stroke"]))
+
+    def _acc(self, x, v, t):
+        w = 2 * np.pi * self.p["bandwidth"]
+        return w * w * (self.command(t) - x) - 2 * self.p["damping"] * w * v
+
+    def do_step(self, current_time, step_size):
+        # servo: RK4 sub-steps of at most 1/(50·bandwidth); the load is fed forward, so the motion
+        # follows the servo law until the actuator force saturates
+        p = self.p
+        n = max(1, int(np.ceil(step_size * p["bandwidth"] * 50)))
+        dt = step_size / n
+        load = self.u["moving.z.F"]
+        t = current_time
+        for _ in range(n):
+            def f(tt, x, v):
+                a = self._acc(x, v, tt)
+                fa = p["m_a"] * a - load
+                if abs(fa) > p["force_limit"]:
+                    fa = np.sign(fa) * p["force_limit"]
+                    a = (fa + load) / p["m_a"]
+                return v, a, fa
+            k1 = f(t, self.x, self.v)
+            k2 = f(t + dt / 2, self.x + dt / 2 * k1[0], self.v + dt / 2 * k1[1])
+            k3 = f(t + dt / 2, self.x + dt / 2 * k2[0], self.v + dt / 2 * k2[1])
+            k4 = f(t + dt, self.x + dt * k3[0], self.v + dt * k3[1])
+            self.x += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            self.v += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            self.f_act = k4[2]
+            t += dt
+        self.time = current_time + step_size
+        self.steps += 1
+        if p["noise"] > 0:  # one draw per step, reproducible after a state rollback
+            self.noise_now = float(np.random.default_rng([int(p["seed"]), self.steps]).normal(0.0, p["noise"]))
+        return True
+
+    def internal_state(self):
+        return {"x": self.x, "v": self.v, "f_act": self.f_act, "noise": self.noise_now, "steps": self.steps}
+
+    def restore_internal_state(self, s):
+        self.x, self.v, self.f_act = s["x"], s["v"], s["f_act"]
+        self.noise_now, self.steps = s["noise"], s["steps"]
