@@ -55,7 +55,7 @@ class CosimRig(PortSlave):
             self.input(f"{port}.z.F", 0.0, "force on this side", "N")
         self.output("moving.z.x", lambda: self.x, (), "actuator displacement", "m")
         self.output("moving.z.v", lambda: self.v, (), "actuator velocity", "m/s")
-        self.output("moving.z.a", lambda: self._acc(self.x, self.v, self.time), (), "actuator acceleration", "m/s2")
+        self.output("moving.z.a", self.acceleration, ("moving.z.F",), "actuator acceleration", "m/s2")
         for q in "xva":
             self.output(f"fixed.z.{q}", lambda: 0.0, (), "fixed terminal", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
         self.output("x_cmd", lambda: self.command(self.time), (), "commanded displacement", "m")
@@ -110,6 +110,17 @@ class CosimRig(PortSlave):
         else:
             x = float(np.interp(t, self.table[0], self.table[1]))
         return float(np.clip(x, -p["stroke"], p["stroke"]))
+
+    def acceleration(self) -> float:
+        """The servo's acceleration now; when the actuator force saturates, what the limited force
+        and the load give (so it depends on the load input: with an inerter on the rig, a
+        saturating run is an algebraic loop for the implicit master)."""
+        a = self._acc(self.x, self.v, self.time)
+        load = self.u["moving.z.F"]
+        fa = self.p["m_a"] * a - load
+        if abs(fa) > self.p["force_limit"]:
+            a = (np.sign(fa) * self.p["force_limit"] + load) / self.p["m_a"]
+        return a
 
     def _acc(self, x, v, t):
         w = 2 * np.pi * self.p["bandwidth"]

@@ -1,0 +1,82 @@
+"""The test rig and strut identification."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ORCH, cosim_cli
+from cosim.log import read
+
+TRUE = {"k": 30940.0, "c": 2000.0, "b": 115.31}  # the 000 paper's ball-screw strut
+SHORT = ["--set", "rig.duration=12", "--stop-time", "13", "--step-size", "1e-3"]
+
+
+def identify(tmp_path, *extra_run):
+    out = tmp_path / "rig.mcap"
+    r = cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "-o", out, "-q", *SHORT, *extra_run)
+    assert r.returncode == 0, r.stderr
+    png = tmp_path / "bode.png"
+    r = cosim_cli("identify", out, "--json", "--plot", png)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout), png, out
+
+
+def test_identify_recovers_the_ballscrew_strut(tmp_path, built_fmus):
+    res, png, _ = identify(tmp_path)
+    for name, value in TRUE.items():
+        assert res["fit"][name] == pytest.approx(value, rel=0.01), name
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)
+    assert img.shape[0] > 300 and img.shape[1] > 300
+
+
+def test_identify_with_one_percent_load_cell_noise(tmp_path, built_fmus):
+    res0, _, out = identify(tmp_path)
+    rms = np.sqrt(np.mean(read(out)["rig.load_cell"] ** 2))
+    res, _, _ = identify(tmp_path, "--set", f"rig.noise={0.01 * rms}", "--set", "rig.seed=3")
+    for name, value in TRUE.items():
+        assert res["fit"][name] == pytest.approx(value, rel=0.03), name
+
+
+def test_servo_follows_its_second_order_law(tmp_path, built_fmus):
+    """At 20 Hz a 50 Hz servo with ζ = 0.7 gives X/X_cmd = ωn² / (ωn² − ω² + 2jζωnω)."""
+    raw = json.loads((ORCH / "rig_mechatronic_2hz.json").read_text())
+    raw["instances"]["rig"]["parameters"].update(frequency=20.0, bandwidth=50.0, damping=0.7)
+    p = tmp_path / "servo.json"
+    p.write_text(json.dumps(raw))
+    out = tmp_path / "servo.mcap"
+    r = cosim_cli("run", p, "-o", out, "-q", "--stop-time", "1.0")
+    assert r.returncode == 0, r.stderr
+    log = read(out)
+    keep = log.time > 0.5
+    t, w = log.time[keep], 2 * np.pi * 20.0
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t)])
+    cx = np.linalg.lstsq(basis, log["rig.x"][keep], rcond=None)[0]
+    cc = np.linalg.lstsq(basis, log["rig.x_cmd"][keep], rcond=None)[0]
+    measured = (cx[0] + 1j * cx[1]) / (cc[0] + 1j * cc[1])
+    wn = 2 * np.pi * 50.0
+    expected = wn ** 2 / (wn ** 2 - w ** 2 + 2j * 0.7 * wn * w)
+    assert abs(measured / expected - 1) < 1e-3
+
+
+def test_force_and_stroke_limits(tmp_path, built_fmus):
+    """A saturated 5 kg actuator driving a 7 kg inerter is a strongly coupled loop: implicit master."""
+    out = tmp_path / "lim.mcap"
+    r = cosim_cli("run", ORCH / "rig_mechatronic_10hz.json", "-o", out, "-q", "--stop-time", "0.5",
+                  "--set", "rig.force_limit=1500", "--set", "rig.stroke=0.003", "--algorithm", "implicit")
+    assert r.returncode == 0, r.stderr
+    log = read(out)
+    assert np.abs(log["rig.actuator_force"]).max() <= 1500 + 1e-6
+    assert np.abs(log["rig.x_cmd"]).max() <= 0.003 + 1e-12
+    assert np.abs(log["rig.actuator_force"]).max() >= 0.999 * 1500  # it did saturate
+    assert np.all(np.isfinite(log["strut.force"]))
+
+
+def test_mechatronic_rig_matches_the_admittance(tmp_path, built_fmus):
+    out = tmp_path / "m.mcap"
+    r = cosim_cli("run", ORCH / "rig_mechatronic_2hz.json", "-o", out, "-q")
+    assert r.returncode == 0, r.stderr
+    r = cosim_cli("identify", out, "--json", "--fit", "none", "--plot", tmp_path / "m.png")
+    th = json.loads(r.stdout)["theory"]
+    assert th["max_magnitude_error_pct"] < 1.0 and th["max_phase_error_deg"] < 1.0
