@@ -37,6 +37,8 @@ def slave(path, name="s", params=None):
     for k, v in (params or {}).items():
         if isinstance(v, str):
             s.setString([vr[k]], [v])
+        elif isinstance(v, bool):
+            s.setBoolean([vr[k]], [v])
         else:
             s.setReal([vr[k]], [v])
     s.setupExperiment(startTime=0.0)

@@ -100,3 +100,71 @@ def test_switching_between_table5_circuits_closes_the_energy_balance():
     work, stored, dissipated = out[-1, 1], out[-1, 2], out[-1, 3]
     assert abs(work - (stored + dissipated)) <= 0.005 * abs(work)
     assert np.all(np.diff(out[:, 3]) >= -1e-9 * abs(work))  # dissipation never runs backwards
+
+
+def y_ms(s, b_m, c_m, z_e):
+    return b_m * s + c_m + KM / (RA + s * LA + z_e)
+
+
+LAYOUT_FORMULAS = {  # 002 Fig. 3 (d)-(g), F/v, written out here
+    "MS2": lambda s, k, b, c, Y: k / s + b * s + c * Y / (c + Y),
+    "MS3": lambda s, k, b, c, Y: k / s + c + b * s * Y / (b * s + Y),
+    "MS4": lambda s, k, b, c, Y: k / s + (b * s + c) * Y / (b * s + c + Y),
+}
+
+
+@pytest.mark.parametrize("layout", list(LAYOUT_FORMULAS))
+@pytest.mark.parametrize("f_hz", [2.0, 10.0])
+def test_series_layouts_match_their_admittance(layout, f_hz):
+    k, b, c, b_m, c_m = 2e4, 60.0, 3000.0, 40.0, 500.0
+    t, out = run({"layout": layout, "k": k, "b": b, "c": c, "b_m": b_m, "c_m": c_m, "circuit1": EQ3_NETLIST},
+                 f_hz, 1.5 + 4 / f_hz)
+    keep = t > 1.5
+    w = 2 * np.pi * f_hz
+    fit = np.linalg.lstsq(np.column_stack([np.sin(w * t[keep]), np.cos(w * t[keep])]), out[keep, 0], rcond=None)[0]
+    measured = fit[0] + 1j * fit[1]
+    s = 1j * w
+    expected = 0.005 * s * LAYOUT_FORMULAS[layout](s, k, b, c, y_ms(s, b_m, c_m, z_eq3(s)))
+    assert abs(abs(measured) / abs(expected) - 1) < 0.01
+    assert abs(np.degrees(np.angle(measured / expected))) < 1.0
+
+
+def test_series_layout_energy_balance():
+    t, out = run({"layout": "MS4", "k": 2e4, "b": 60.0, "c": 3000.0, "b_m": 40.0, "c_m": 500.0,
+                  "circuit1": EQ3_NETLIST}, 3.0, 2.0, from_rest=True)
+    work, stored, dissipated = out[-1, 1], out[-1, 2], out[-1, 3]
+    assert abs(work - (stored + dissipated)) <= 0.005 * abs(work)
+
+
+def test_nonlinear_model_reduces_to_the_linear_one():
+    """A stiff, well-damped screw without backlash or friction is the linear MS1 unit."""
+    lin = {"b_m": 45.13, "c_m": 200.0, "circuit1": EQ3_NETLIST}
+    nl = dict(lin, nonlinear=True, k_s=1e9, c_s=2 * np.sqrt(1e9 * 45.13), epsilon=0.0, F_s=0.0, F_v=0.0)
+    _, a = run(lin, 2.0, 1.5, from_rest=True)
+    _, b = run(nl, 2.0, 1.5, from_rest=True)
+    assert np.max(np.abs(a[3000:, 0] - b[3000:, 0])) <= 0.005 * np.max(np.abs(a[3000:, 0]))
+
+
+def test_stribeck_friction_seen_at_the_terminal():
+    """Slow drive, open circuit, tiny inertance: the force is the friction law f(v) of the screw."""
+    p = {"b_m": 1e-3, "c_m": 0.0, "circuit1": "open", "nonlinear": True, "k_s": 1e7, "c_s": 0.0,
+         "epsilon": 0.0, "F_s": 16.89, "alpha": 0.8958, "v_s": 15.46e-3, "F_v": 0.0016}
+    t, out = run(p, 0.5, 2.0, amp=0.02, h=1e-4)
+    w = 2 * np.pi * 0.5
+    v = -0.02 * w * np.cos(w * t)  # extension rate: the bottom terminal moves, the top is fixed
+    keep = np.abs(v) > 5 * 15.46e-3
+    f_law = 16.89 * (0.8958 + (1 - 0.8958) * np.exp(-np.abs(v) / 15.46e-3)) * np.sign(v) + 0.0016 * v
+    # force on the top body = -(strut tension) = -f(v)
+    assert np.allclose(out[keep, 0], -f_law[keep], rtol=0.02, atol=0.05)
+
+
+def test_speed_schedule_selects_the_circuit():
+    s, vr = slave(built(), params={"circuit1": "open", "circuit2": EQ3_NETLIST, "schedule": "0:1, 30:2"})
+    got = []
+    for k, speed in enumerate([10.0, 20.0, 40.0, 50.0, 5.0]):
+        s.setReal([vr["speed"]], [speed])
+        s.doStep(k * 1e-3, 1e-3)
+        got.append(s.getReal([vr["active_circuit"]])[0])
+    assert got == [1.0, 1.0, 2.0, 2.0, 1.0]
+    s.terminate()
+    s.freeInstance()
