@@ -80,3 +80,29 @@ def test_mechatronic_rig_matches_the_admittance(tmp_path, built_fmus):
     r = cosim_cli("identify", out, "--json", "--fit", "none", "--plot", tmp_path / "m.png")
     th = json.loads(r.stdout)["theory"]
     assert th["max_magnitude_error_pct"] < 1.0 and th["max_phase_error_deg"] < 1.0
+
+
+def _rig(tmp_path, params, stop=1.0):
+    raw = json.loads((ORCH / "rig_mechatronic_2hz.json").read_text())
+    raw["instances"]["rig"]["parameters"] = params
+    p = tmp_path / "profile.json"
+    p.write_text(json.dumps(raw))
+    out = tmp_path / "profile.mcap"
+    r = cosim_cli("run", p, "-o", out, "-q", "--stop-time", str(stop), "--step-size", "1e-3")
+    assert r.returncode == 0, r.stderr
+    return read(out)
+
+
+def test_profiles_file_step_multisine(tmp_path, built_fmus):
+    csv = tmp_path / "x.csv"
+    csv.write_text("time [s],x [m]\n0,0\n0.5,0.004\n1.0,-0.002\n")
+    log = _rig(tmp_path, {"profile": "file", "file": str(csv)})
+    assert np.allclose(log["rig.x_cmd"], np.interp(log.time, [0, 0.5, 1.0], [0, 0.004, -0.002]), atol=1e-12)
+    log = _rig(tmp_path, {"profile": "step", "amplitude": 0.003, "t_step": 0.2})
+    assert np.all(log["rig.x_cmd"][log.time < 0.2 - 1e-9] == 0) and log["rig.x"][-1] == pytest.approx(0.003, rel=1e-3)
+    log = _rig(tmp_path, {"profile": "multisine", "amplitude": 0.001, "frequencies": "3 7 11", "seed": 4},
+               stop=4.0)
+    spec = np.abs(np.fft.rfft(log["rig.x_cmd"][:-1]))
+    f = np.fft.rfftfreq(len(log.time) - 1, 1e-3)
+    peaks = sorted(f[np.argsort(spec)[-3:]])
+    assert np.allclose(peaks, [3, 7, 11])
