@@ -31,7 +31,8 @@ states are always integrated exactly (matrix exponential) for the EMF linear ove
 (sub-)step.
 
 Outputs besides the forces: ``current`` [A], ``voltage`` [V] across Z_e, ``power`` [W]
-(e·i), ``work`` [J] done on the strut, ``energy_stored`` and ``energy_dissipated`` [J]
+(e·i), ``work`` [J] done on the strut, ``energy_stored`` and ``energy_dissipated`` [J] (all of it;
+``circuit_energy_dissipated`` the part in R_a and Z_e)
 (for a transfer-function circuit Z_e's storage comes from the positive-real lemma; see
 cosim_kernel.circuit), ``active_circuit``.
 """
@@ -97,6 +98,8 @@ class CosimMechatronic(PortSlave):
         self.output("energy_stored", self.stored, ("top.z.x", "bottom.z.x", "top.z.v", "bottom.z.v"),
                     "energy stored now", "J")
         self.output("energy_dissipated", lambda: self.dissipated, (), "energy dissipated so far", "J")
+        self.output("circuit_energy_dissipated", lambda: self.dissipated_circuit, (),
+                    "energy dissipated in R_a and the circuit so far", "J")
         self.output("active_circuit", lambda: float(self.active + 1), (), "circuit in use")
         self.initialise()
 
@@ -135,6 +138,7 @@ class CosimMechatronic(PortSlave):
         self.y = self.delta()  # screw displacement (nonlinear model)
         self.work = 0.0
         self.dissipated = 0.0
+        self.dissipated_circuit = 0.0
         self.prev = self._point()
 
     def _build(self, k):
@@ -244,6 +248,16 @@ class CosimMechatronic(PortSlave):
             return s + 0.5 * self.b_ser * (self.rate() - self.vp) ** 2 + 0.5 * p["b_m"] * self.vp ** 2
         return s + 0.5 * p["b_m"] * self.rate() ** 2
 
+    def _circuit_dissipation_rate(self):
+        c, p = self.circuits[self.active], self.p
+        e = self.emf()
+        pd = c.power_dissipated(self.x, e)
+        if pd is None:
+            i = self.current()
+            di = float(c.C @ (c.A @ self.x + c.B * e)) if c.n else 0.0
+            pd = e * i - p["L_a"] * i * di
+        return pd
+
     def _dissipation_rate(self):
         c, p = self.circuits[self.active], self.p
         e = self.emf()
@@ -265,7 +279,7 @@ class CosimMechatronic(PortSlave):
 
     def _point(self):
         return {"u": (self.rate(), self.accel()), "d": self.delta(), "P": self.force() * self.rate(),
-                "D": self._dissipation_rate()}
+                "D": self._dissipation_rate(), "Dc": self._circuit_dissipation_rate()}
 
     # -- stepping ----------------------------------------------------------------------
     def do_step(self, current_time, step_size):
@@ -280,7 +294,9 @@ class CosimMechatronic(PortSlave):
             self.x = self.circuits[want].state_for(known, e0)
             self._build(want)
             # what stays in elements that left the circuit is gone from the system: count it dissipated
-            self.dissipated += before - self._electric_energy(self.circuits[want], self.x, e0)
+            lost = before - self._electric_energy(self.circuits[want], self.x, e0)
+            self.dissipated += lost
+            self.dissipated_circuit += lost
         u0, u1 = np.array(self.prev["u"]), np.array((self.rate(), self.accel()))
         if self.nl:
             self._step_nonlinear(h, self.prev["d"], u0[0])
@@ -294,6 +310,7 @@ class CosimMechatronic(PortSlave):
         now = self._point()
         self.work += 0.5 * h * (self.prev["P"] + now["P"])
         self.dissipated += 0.5 * h * (self.prev["D"] + now["D"])
+        self.dissipated_circuit += 0.5 * h * (self.prev["Dc"] + now["Dc"])
         self.prev = now
         self.time = current_time + step_size
         return True
@@ -327,13 +344,13 @@ class CosimMechatronic(PortSlave):
 
     def internal_state(self):
         return {"x": self.x.copy(), "active": self.active, "work": self.work, "dissipated": self.dissipated,
-                "prev": dict(self.prev), "vp": self.vp, "y": self.y}
+                "dissipated_circuit": self.dissipated_circuit, "prev": dict(self.prev), "vp": self.vp, "y": self.y}
 
     def restore_internal_state(self, s):
         if s["active"] != self.active:
             self.active = s["active"]
             self._build(self.active)
         self.x = np.array(s["x"], dtype=float)
-        self.work, self.dissipated = s["work"], s["dissipated"]
+        self.work, self.dissipated, self.dissipated_circuit = s["work"], s["dissipated"], s["dissipated_circuit"]
         self.prev = dict(s["prev"])
         self.vp, self.y = s["vp"], s["y"]

@@ -35,7 +35,7 @@ def run(params, f_hz, t_end, h=1e-4, amp=0.005, switch_at=None, from_rest=False)
         s.setReal([vr["bottom.z.x"], vr["bottom.z.v"], vr["bottom.z.a"]], [x, v, a])
         s.doStep(t - h, h)
         out.append(s.getReal([vr["top.z.F"], vr["work"], vr["energy_stored"], vr["energy_dissipated"],
-                              vr["current"]]))
+                              vr["current"], vr["circuit_energy_dissipated"]]))
     s.terminate()
     s.freeInstance()
     return h * np.arange(1, len(out) + 1), np.array(out)
@@ -85,6 +85,8 @@ def test_energy_balance_with_a_circuit_switch():
     work, stored, dissipated = out[:, 1], out[:, 2], out[:, 3]
     assert np.all(np.isfinite(out))
     assert abs(work[-1] - (stored[-1] + dissipated[-1])) <= 0.005 * abs(work[-1])
+    # the circuit's share: resistors R_a and R1 only; the rest is the damper c_m
+    assert 0 < out[-1, 5] < dissipated[-1]
     # a switch that invented or lost energy (a jump in an inductor current or capacitor voltage)
     # would open the balance: the uncharged capacitor starts empty, the inductor keeps its current
 

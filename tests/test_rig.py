@@ -106,3 +106,16 @@ def test_profiles_file_step_multisine(tmp_path, built_fmus):
     f = np.fft.rfftfreq(len(log.time) - 1, 1e-3)
     peaks = sorted(f[np.argsort(spec)[-3:]])
     assert np.allclose(peaks, [3, 7, 11])
+
+
+def test_identify_compares_with_a_given_admittance(tmp_path, built_fmus):
+    _, _, out = identify(tmp_path)
+    r = cosim_cli("identify", out, "--json", "--fit", "none", "--plot", tmp_path / "g.png",
+                  "--admittance", "k || c || b; k=30940, c=2000, b=115.31")
+    th = json.loads(r.stdout)["theory"]
+    assert th["max_magnitude_error_pct"] < 2.0  # the shortened, 1 ms chirp of these tests
+    r = cosim_cli("identify", out, "--json", "--fit", "none", "--plot", tmp_path / "g.png",
+                  "--admittance", "k || c; k=30940, c=2000")
+    assert json.loads(r.stdout)["theory"]["max_magnitude_error_pct"] > 50  # the inerter is missing
+    r = cosim_cli("identify", out, "--admittance", "k || m; k=1")
+    assert r.returncode == 2 and "--admittance" in r.stderr and "Traceback" not in r.stderr

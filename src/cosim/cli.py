@@ -91,7 +91,8 @@ def _cmd_identify(args) -> int:
 
     plot = args.plot or str(Path(args.log).with_suffix("")) + "_bode.png"
     res = identify.identify(args.log, args.displacement, args.force, args.strut, fit=args.fit,
-                            band=tuple(args.band) if args.band else None, segment=args.segment, plot=plot)
+                            band=tuple(args.band) if args.band else None, segment=args.segment, plot=plot,
+                            admittance=args.admittance)
     print(json.dumps(res, indent=2) if args.json else identify.format_table(res))
     return 0
 
@@ -188,6 +189,8 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("--band", nargs=2, type=float, metavar=("F0", "F1"), help="frequency band [Hz]")
     d.add_argument("--segment", type=float, help="Welch segment [s] (default: the whole record, no window)")
     d.add_argument("--plot", help="Bode plot file (PNG or SVG; default LOG_bode.png)")
+    d.add_argument("--admittance", help="compare with this k/c/b network instead of the strut's own, "
+                                        "e.g. 'k || c || b; k=30940, c=2000, b=115.31'")
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=_cmd_identify)
 

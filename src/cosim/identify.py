@@ -34,8 +34,28 @@ def theory(model: str, params: dict, f_hz) -> np.ndarray | None:
     return None
 
 
+def given_admittance(text: str, f_hz) -> np.ndarray:
+    """G(jω) of a k/c/b network given as ``EXPR; NAME=VALUE, …`` (e.g. ``k || c || b; k=3e4, c=2e3, b=115``)."""
+    from cosim.fmu_sources.cosim_kernel import network as net
+
+    expr, _, vals = text.partition(";")
+    values = {n: 0.0 for n in ("k", "k2", "k3", "c", "c2", "c3", "b", "b2", "b3")}
+    try:
+        tree = net.parse(expr)
+        for item in filter(None, (v.strip() for v in vals.split(","))):
+            name, _, value = item.partition("=")
+            values[name.strip()] = float(value)
+        missing = [n for n in net.elements(tree) if n not in values]
+        if missing:
+            raise net.NetworkError(f"no value for {', '.join(missing)}")
+    except (net.NetworkError, ValueError) as e:
+        raise CosimError(f"--admittance {text!r}: {e}") from None
+    return net.frequency_response(tree, values, 2 * np.pi * np.asarray(f_hz, dtype=float))
+
+
 def identify(path, displacement: str = "rig.x", force: str = "rig.load_cell", strut: str = "strut",
-             fit: str = "kcb", band: tuple | None = None, segment: float | None = None, plot=None) -> dict:
+             fit: str = "kcb", band: tuple | None = None, segment: float | None = None, plot=None,
+             admittance: str | None = None) -> dict:
     """H1 estimate of F/x from a rig log, a k/c/b fit and the strut's own admittance."""
     data = read(path, signals=[displacement, force])
     for s in (displacement, force):
@@ -80,7 +100,10 @@ def identify(path, displacement: str = "rig.x", force: str = "rig.load_cell", st
         k, c, b = analysis.fit_parallel_kcb(fk, Hk)
         out["fit"] = {"k": k, "c": c, "b": b}
     model = fmus.get(strut, {}).get("model")
-    G = theory(model, params.get(strut, {}), fk) if model else None
+    if admittance:
+        model, G = f"given: {admittance}", given_admittance(admittance, fk)
+    else:
+        G = theory(model, params.get(strut, {}), fk) if model else None
     if G is not None:
         out["theory"] = {"model": model,
                          "max_magnitude_error_pct": float(100 * np.max(np.abs(np.abs(Hk) / np.abs(G) - 1))),
