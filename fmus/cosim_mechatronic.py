@@ -252,22 +252,16 @@ class CosimMechatronic(PortSlave):
         c, p = self.circuits[self.active], self.p
         e = self.emf()
         pd = c.power_dissipated(self.x, e)
-        if pd is None:
+        if pd is None:  # transfer function without a storage function: all but L_a dissipates
             i = self.current()
             di = float(c.C @ (c.A @ self.x + c.B * e)) if c.n else 0.0
             pd = e * i - p["L_a"] * i * di
         return pd
 
     def _dissipation_rate(self):
-        c, p = self.circuits[self.active], self.p
-        e = self.emf()
-        pd = c.power_dissipated(self.x, e)
-        if pd is None:  # transfer function without a storage function: all but L_a dissipates
-            i = self.current()
-            di = float(c.C @ (c.A @ self.x + c.B * e)) if c.n else 0.0
-            pd = e * i - p["L_a"] * i * di
+        p = self.p
         v, vp = self.rate(), self.unit_rate()
-        d = pd + self.c_par * v * v + p["c_m"] * vp * vp
+        d = self._circuit_dissipation_rate() + self.c_par * v * v + p["c_m"] * vp * vp
         if self.series:
             d += self.c_ser * (v - vp) ** 2
         if self.nl:
