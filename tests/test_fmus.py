@@ -150,3 +150,18 @@ def test_cache_is_keyed_by_source_content(tmp_path, monkeypatch, built_fmus):
     (src / "cosim_kernel" / "network.py").write_text((src / "cosim_kernel" / "network.py").read_text() + "\n# edit\n")
     second = fmubuild.builtin_fmu("tyre")
     assert second != first and second.exists()
+
+
+def test_extraction_refuses_paths_that_escape(tmp_path):
+    import zipfile
+
+    from cosim.errors import CosimError
+    from cosim.fmu import safe_extract
+
+    bad = tmp_path / "evil.fmu"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        z.writestr("../outside.txt", "x")
+    with pytest.raises(CosimError, match="outside the extraction folder"):
+        safe_extract(bad, tmp_path / "x")
+    assert not (tmp_path / "outside.txt").exists()
