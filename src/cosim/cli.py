@@ -97,6 +97,15 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from cosim import review
+
+    rows, _ = review.compare(args.logs, signals=args.signals)
+    style = "json" if args.json else "csv" if args.csv else "markdown" if args.markdown else "table"
+    print(review.format_compare(rows, style))
+    return 0
+
+
 def _cmd_flagship(args) -> int:
     from cosim import review
 
@@ -193,6 +202,15 @@ def parser() -> argparse.ArgumentParser:
                                         "e.g. 'k || c || b; k=30940, c=2000, b=115.31'")
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=_cmd_identify)
+
+    c = sub.add_parser("compare", help="runs side by side: RMS, peak, difference and change per signal")
+    c.add_argument("logs", nargs="+")
+    c.add_argument("--signals", nargs="*", help="glob patterns")
+    fmt = c.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", action="store_true")
+    fmt.add_argument("--markdown", action="store_true")
+    fmt.add_argument("--json", action="store_true")
+    c.set_defaults(func=_cmd_compare)
 
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")
     f.add_argument("--out", default="out", help="folder for the MCAP logs")

@@ -112,3 +112,65 @@ def flagship(out: Path, folder: Path) -> str:
               "004 prints no damper or inertance: c = 4000 N·s/m, b = 100 kg (orchestration description).",
               "logs: " + ", ".join(str(r[5]) for r in rows)]
     return "\n".join(lines)
+
+
+def compare(paths, signals=None, reference: int = 0):
+    """Runs side by side, signal by signal, on a common time grid.
+
+    Signals present in every log are compared; runs with different steps are aligned
+    by linear interpolation onto the first run's times (restricted to the common time
+    span).  Per signal and run: RMS, peak |x|, peak-to-peak, RMS of the difference to the
+    reference run and the change of the RMS against it [%].  Returns (rows, names)."""
+    import fnmatch
+
+    logs = [read(p, signals=signals) for p in paths]
+    common = [n for n in logs[0].signals if all(n in lg.signals for lg in logs[1:])]
+    if signals:
+        common = [n for n in common if any(fnmatch.fnmatchcase(n, pat) for pat in signals)]
+    if not common:
+        raise CosimError(f"no signal is in every log{' and matches ' + ' '.join(signals) if signals else ''}")
+    t0 = max(lg.time[0] for lg in logs)
+    t1 = min(lg.time[-1] for lg in logs)
+    ref_t = logs[reference].time
+    grid = ref_t[(ref_t >= t0 - 1e-12) & (ref_t <= t1 + 1e-12)]
+    rows = []
+    for name in common:
+        series = [np.interp(grid, lg.time, lg[name]) for lg in logs]
+        base = series[reference]
+        base_rms = analysis.rms(base)
+        for k, (p, x) in enumerate(zip(paths, series)):
+            r = analysis.rms(x)
+            rows.append({"signal": name, "run": str(p), "rms": r, "peak": analysis.peak(x),
+                         "peak_to_peak": analysis.peak_to_peak(x), "rms_difference": analysis.rms(x - base),
+                         "change_pct": (100.0 * (r - base_rms) / base_rms) if base_rms else float("nan")})
+    return rows, common
+
+
+def format_compare(rows, style: str = "table") -> str:
+    cols = ["signal", "run", "rms", "peak", "peak_to_peak", "rms_difference", "change_pct"]
+    if style == "json":
+        return json.dumps(rows, indent=2)
+    if style == "csv":
+        import csv
+        import io
+
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+        return buf.getvalue().rstrip("\n")
+
+    def cell(r, c):
+        v = r[c]
+        return v if isinstance(v, str) else f"{v:.6g}"
+
+    if style == "markdown":
+        lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        lines += ["| " + " | ".join(cell(r, c) for c in cols) + " |" for r in rows]
+        return "\n".join(lines)
+    width = {c: max(len(c), *(len(cell(r, c)) for r in rows)) for c in cols}
+    lines = ["  ".join(c.rjust(width[c]) if c not in ("signal", "run") else c.ljust(width[c]) for c in cols)]
+    for r in rows:
+        lines.append("  ".join(cell(r, c).rjust(width[c]) if c not in ("signal", "run") else cell(r, c).ljust(width[c])
+                               for c in cols))
+    return "\n".join(lines)
