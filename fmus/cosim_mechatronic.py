@@ -40,6 +40,7 @@ import numpy as np
 
 from cosim_kernel import circuit as cc
 from cosim_kernel import network as net
+from cosim_kernel.integrators import rk4_second_order
 from cosim_kernel.slave import PortSlave
 
 TERMINALS = ("top", "bottom")
@@ -47,13 +48,6 @@ KINEMATIC = tuple(f"{t}.z.{q}" for t in TERMINALS for q in "xva")
 N_CIRCUITS = 3
 # series part (inertance, damping) and parallel part of each layout, from b and c
 LAYOUTS = {"MS1": ((0, 0), (1, 1)), "MS2": ((0, 1), (1, 0)), "MS3": ((1, 0), (0, 1)), "MS4": ((1, 1), (0, 0))}
-
-
-def parse_circuit(text: str, Ra: float, La: float) -> cc.Circuit:
-    try:
-        return cc.parse(text, Ra, La)
-    except cc.CircuitError as e:
-        raise ValueError(str(e)) from None
 
 
 class CosimMechatronic(PortSlave):
@@ -122,7 +116,7 @@ class CosimMechatronic(PortSlave):
         if self.nl and not p["b_m"] > 0:
             raise ValueError("the nonlinear model needs b_m > 0 (the screw's inertance)")
         self.K = float(np.sqrt(p["K_m"]))
-        self.circuits = [parse_circuit(p[f"circuit{n}"], p["R_a"], p["L_a"]) for n in range(1, N_CIRCUITS + 1)]
+        self.circuits = [cc.parse(p[f"circuit{n}"], p["R_a"], p["L_a"]) for n in range(1, N_CIRCUITS + 1)]
         self.schedule = []
         for item in filter(None, (s.strip() for s in str(p["schedule"]).split(","))):
             try:
@@ -319,22 +313,16 @@ class CosimMechatronic(PortSlave):
         dt = h / n
         c = self.circuits[self.active]
         for k in range(n):
-            s0, s1 = k / n, (k + 1) / n
             i_now = c.current(self.x, self.K * self.vp) if c.n else float(c.D * self.K * self.vp)
 
-            def f(s, y, vy, i=i_now):
-                d, v = d0 + (d1 - d0) * s, v0 + (v1 - v0) * s
-                return vy, (self._link(d, v, y, vy) - p["c_m"] * vy - self.K * i - self._friction(vy)) / p["b_m"]
+            def acc(tau, y, vy, i=i_now):  # tau: time since the step's start [s]
+                d, v = d0 + (d1 - d0) * tau / h, v0 + (v1 - v0) * tau / h
+                return (self._link(d, v, y, vy) - p["c_m"] * vy - self.K * i - self._friction(vy)) / p["b_m"]
 
-            y, vy = self.y, self.vp
-            k1 = f(s0, y, vy)
-            k2 = f(0.5 * (s0 + s1), y + 0.5 * dt * k1[0], vy + 0.5 * dt * k1[1])
-            k3 = f(0.5 * (s0 + s1), y + 0.5 * dt * k2[0], vy + 0.5 * dt * k2[1])
-            k4 = f(s1, y + dt * k3[0], vy + dt * k3[1])
-            self.y = y + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            self.vp = vy + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            v_start = self.vp
+            self.y, self.vp = rk4_second_order(acc, k * dt, self.y, self.vp, dt)
             if c.n:
-                self.x = self.sub.step(self.x, self.K * vy, self.K * self.vp, dt)
+                self.x = self.sub.step(self.x, self.K * v_start, self.K * self.vp, dt)
 
     def internal_state(self):
         return {"x": self.x.copy(), "active": self.active, "work": self.work, "dissipated": self.dissipated,

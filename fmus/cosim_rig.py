@@ -25,6 +25,7 @@ on the fixed end along z: with the fixed end above, pushing the moving end up by
 """
 import numpy as np
 
+from cosim_kernel.integrators import rk4_second_order
 from cosim_kernel.slave import PortSlave
 
 
@@ -115,12 +116,16 @@ class CosimRig(PortSlave):
         """The servo's acceleration now; when the actuator force saturates, what the limited force
         and the load give (so it depends on the load input: with an inerter on the rig, a
         saturating run is an algebraic loop for the implicit master)."""
-        a = self._acc(self.x, self.v, self.time)
-        load = self.u["moving.z.F"]
+        return self._limited(self.time, self.x, self.v, self.u["moving.z.F"])[0]
+
+    def _limited(self, t, x, v, load):
+        """(acceleration, actuator force) of the servo law under the force limit."""
+        a = self._acc(x, v, t)
         fa = self.p["m_a"] * a - load
         if abs(fa) > self.p["force_limit"]:
-            a = (np.sign(fa) * self.p["force_limit"] + load) / self.p["m_a"]
-        return a
+            fa = np.sign(fa) * self.p["force_limit"]
+            a = (fa + load) / self.p["m_a"]
+        return a, fa
 
     def _acc(self, x, v, t):
         w = 2 * np.pi * self.p["bandwidth"]
@@ -135,21 +140,10 @@ class CosimRig(PortSlave):
         load = self.u["moving.z.F"]
         t = current_time
         for _ in range(n):
-            def f(tt, x, v):
-                a = self._acc(x, v, tt)
-                fa = p["m_a"] * a - load
-                if abs(fa) > p["force_limit"]:
-                    fa = np.sign(fa) * p["force_limit"]
-                    a = (fa + load) / p["m_a"]
-                return v, a, fa
-            k1 = f(t, self.x, self.v)
-            k2 = f(t + dt / 2, self.x + dt / 2 * k1[0], self.v + dt / 2 * k1[1])
-            k3 = f(t + dt / 2, self.x + dt / 2 * k2[0], self.v + dt / 2 * k2[1])
-            k4 = f(t + dt, self.x + dt * k3[0], self.v + dt * k3[1])
-            self.x += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            self.v += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            self.f_act = k4[2]
+            self.x, self.v = rk4_second_order(lambda tt, x, v: self._limited(tt, x, v, load)[0],
+                                              t, self.x, self.v, dt)
             t += dt
+        self.f_act = self._limited(t, self.x, self.v, load)[1]
         self.time = current_time + step_size
         self.steps += 1
         if p["noise"] > 0:  # one draw per step, reproducible after a state rollback

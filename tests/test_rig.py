@@ -119,3 +119,13 @@ def test_identify_compares_with_a_given_admittance(tmp_path, built_fmus):
     assert json.loads(r.stdout)["theory"]["max_magnitude_error_pct"] > 50  # the inerter is missing
     r = cosim_cli("identify", out, "--admittance", "k || m; k=1")
     assert r.returncode == 2 and "--admittance" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_identify_knows_the_mechatronic_layouts(tmp_path, built_fmus):
+    out = tmp_path / "ms4.mcap"
+    r = cosim_cli("run", ORCH / "rig_mechatronic_10hz.json", "-o", out, "-q", "--set", "strut.layout=MS4",
+                  "--set", "strut.b=60", "--set", "strut.c=3000", "--set", "strut.k=2e4")
+    assert r.returncode == 0, r.stderr
+    r = cosim_cli("identify", out, "--json", "--fit", "none", "--plot", tmp_path / "ms4.png")
+    th = json.loads(r.stdout)["theory"]
+    assert th["max_magnitude_error_pct"] < 1.0 and th["max_phase_error_deg"] < 1.0

@@ -312,23 +312,6 @@ def _passive_storage(A, B, C, D):
     return P, M
 
 
-def impedance_of_netlist(expr: str, values: dict, omega) -> np.ndarray:
-    """Z(jω) [Ω] of a netlist, computed directly from its elements (a check, not the solver)."""
-    tree = net.parse(expr, letters="RLC", layouts={})
-    s = 1j * np.asarray(omega, float)
-
-    def z(t):
-        if isinstance(t, net.Element):
-            v = float(values[t.name])
-            return {"R": v + 0 * s, "L": v * s, "C": 1 / (v * s)}[t.name[0]]
-        parts = [z(p) for p in t.parts]
-        if t.op == "series":
-            return sum(parts)
-        return 1 / sum(1 / p for p in parts)
-
-    return z(tree)
-
-
 class Integrator:
     """Exact first-order-hold steps of a circuit for e linear over each step."""
 

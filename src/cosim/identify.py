@@ -17,20 +17,23 @@ def theory(model: str, params: dict, f_hz) -> np.ndarray | None:
     from cosim.fmu_sources.cosim_kernel import network as net
 
     w = 2 * np.pi * np.asarray(f_hz, dtype=float)
-    if model == "CosimStrut":
+    if model == "CosimStrut":  # the log holds every parameter value the run used
         if params.get("mode", "passive") != "passive":
             return None
-        values = {n: 0.0 for n in ("k", "k2", "k3", "c", "c2", "c3", "b", "b2", "b3")}
-        values.update({"k": 22000.0, "c": 1500.0})  # the FMU's defaults
-        values.update({k: float(v) for k, v in params.items() if k in values})
-        return net.frequency_response(net.parse(params.get("network", "S2")), values, w)
-    if model == "CosimMechatronic":
-        p = {"b_m": 0.0, "c_m": 0.0, "k": 0.0, "K_m": 70560.0, "R_a": 2.3, "L_a": 0.7e-3, "circuit1": "open"}
-        p.update(params)
+        values = {n: float(v) for n, v in params.items() if n[0] in "kcb" and n[1:] in ("", "2", "3")}
+        return net.frequency_response(net.parse(params["network"]), values, w)
+    if model == "CosimMechatronic":  # 002 eq. 1 in the layouts of its Fig. 3 (linear model)
+        p = params
+        if p.get("nonlinear"):
+            return None
         c = cc.parse(p["circuit1"], float(p["R_a"]), float(p["L_a"]))
         y_e = c.admittance(w) if c.n else np.full(len(w), c.D, dtype=complex)
         s = 1j * w
-        return p["k"] + s * (p["b_m"] * s + p["c_m"] + p["K_m"] * y_e)
+        Y = p["b_m"] * s + p["c_m"] + p["K_m"] * y_e
+        b, cd = p["b"] * s, p["c"]
+        per_v = {"MS1": b + cd + Y, "MS2": b + cd * Y / (cd + Y), "MS3": cd + b * Y / (b + Y),
+                 "MS4": (b + cd) * Y / (b + cd + Y)}[p["layout"]]
+        return p["k"] + s * per_v
     return None
 
 

@@ -55,7 +55,6 @@ class ImplicitMaster(Master):
         for k, name in enumerate(self.iface_names):
             kinds.setdefault(name.rsplit(".", 1)[-1], []).append(k)
         self._kinds = {q: np.array(v, dtype=int) for q, v in kinds.items()}
-        self.stats_iterations = []
 
     # -- one communication step ------------------------------------------------------------
     def _save(self):

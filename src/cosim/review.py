@@ -44,8 +44,6 @@ def review(path, as_json: bool = False, signals=None, j1_signal: str = "body.top
 
 def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> str:
     """Modal frequencies and damping ratios identified from the logged response (ERA)."""
-    import numpy as np
-
     data = read(path, signals=signals)
     if not data.signals:
         raise CosimError(f"{path}: no signal matches {' '.join(signals)}")

@@ -37,6 +37,17 @@ def _versions() -> dict:
             "numpy": np.__version__, "scipy": scipy.__version__}
 
 
+def effective_parameters(orch: _orch.Orchestration, instance: str) -> dict:
+    """Every parameter of an instance as the run used it: the FMU's start values, overridden
+    by the orchestration and --set (so a log says everything that defines the run)."""
+    conv = {"Real": float, "Integer": int, "Enumeration": int, "String": str,
+            "Boolean": lambda v: v if isinstance(v, bool) else str(v).lower() in ("true", "1")}
+    out = {n: conv[v.type](v.start) for n, v in orch.fmus[instance].variables.items()
+           if v.causality == "parameter" and v.start is not None}
+    out.update(orch.parameters(instance))
+    return out
+
+
 def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None, algorithm=None,
              extrapolation=None, log: bool = True, sources=()) -> RunResult:
     """Run an orchestration (a path or a loaded :class:`Orchestration`); log to ``output``.
@@ -95,7 +106,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
                     "description": orch.description,
                     "fmus": {n: {"file": str(i.path), "guid": i.guid, "model": i.model_name}
                              for n, i in orch.fmus.items()},
-                    "parameters": {n: orch.parameters(n) for n in orch.instances},
+                    "parameters": {n: effective_parameters(orch, n) for n in orch.instances},
                     "algorithm": {"name": orch.algorithm, "extrapolation": orch.extrapolation,
                                   "step_size": orch.step_size, "order": master.schedule.gs_order,
                                   "torn_inputs": master.schedule.torn},
