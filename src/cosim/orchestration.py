@@ -60,6 +60,7 @@ class Orchestration:
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
     source_inputs: list = field(default_factory=list)  # cosim.sources.SourceInput
+    driven_by: dict = field(default_factory=dict)  # input -> JSON path of what drives it
 
     @property
     def description(self) -> str:
@@ -252,7 +253,7 @@ def _port_members(info: FmuInfo, port: str) -> dict[str, str]:
 
 
 def _expand_connections(orch: Orchestration) -> None:
-    driven: dict[str, str] = {}
+    driven = orch.driven_by
 
     def add(sources, target, where):
         if target in driven:
@@ -293,7 +294,6 @@ def _expand_connections(orch: Orchestration) -> None:
                 raise CosimError(f"{orch.path}: {base}: type mismatch: {src!r} is {st}, {c['to']!r} is {v.type}"
                                  + (" (sums need Real)" if len(srcs) > 1 else ""))
         add(srcs, c["to"], base)
-    orch._driven = driven  # used by the track resolution
 
 
 def _port_connection(orch, base, a_inst, a_port, b_inst, b_port, add):
@@ -345,9 +345,9 @@ def _resolve_track(orch: Orchestration) -> None:
             if v.causality != "input" or v.type != "Real":
                 raise CosimError(f"{orch.path}: {where}: {full!r} is not a Real input of {inst!r}; "
                                  f"its inputs are {', '.join(info.names('input'))}")
-            if full in orch._driven:
-                raise CosimError(f"{orch.path}: {where}: input {full!r} is already driven by {orch._driven[full]}")
-            orch._driven[full] = where
+            if full in orch.driven_by:
+                raise CosimError(f"{orch.path}: {where}: input {full!r} is already driven by {orch.driven_by[full]}")
+            orch.driven_by[full] = where
             orch.track_inputs.append(TrackInput(full, col, off, q, where))
 
 
@@ -361,10 +361,10 @@ def _resolve_sources(orch: Orchestration) -> None:
         if v is None or v.causality != "input" or v.type != "Real":
             raise CosimError(f"{orch.path}: {where}: {spec['to']!r} is not a Real input of {inst!r}; "
                              f"its inputs are {', '.join(orch.fmus[inst].names('input'))}")
-        if spec["to"] in orch._driven:
+        if spec["to"] in orch.driven_by:
             raise CosimError(f"{orch.path}: {where}: input {spec['to']!r} is already driven by "
-                             f"{orch._driven[spec['to']]}")
-        orch._driven[spec["to"]] = f"sources.{name}"
+                             f"{orch.driven_by[spec['to']]}")
+        orch.driven_by[spec["to"]] = f"sources.{name}"
         orch.source_inputs.append(SourceInput(name, spec["to"], spec["kind"], float(spec.get("value", 0.0)),
                                               float(spec.get("at", 0.0)), float(spec.get("frequency", 0.0)),
                                               f"sources.{name}"))
