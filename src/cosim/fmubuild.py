@@ -30,7 +30,9 @@ from cosim.errors import CosimError
 
 # name -> script; "contact" is the same point contact as "tyre" (e.g. the vertical rail-wheel contact)
 BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
-            "mechatronic": "cosim_mechatronic", "rig": "cosim_rig"}
+            "mechatronic": "cosim_mechatronic", "rig": "cosim_rig",
+            "carbody": "cosim_carbody", "bogie": "cosim_bogie", "wheelset": "cosim_wheelset",
+            "rail_contact": "cosim_rail_contact"}
 BUILD_FORMAT = 1
 
 

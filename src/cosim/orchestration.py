@@ -116,7 +116,8 @@ def parse_value(text: str):
 
 
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
-         algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = ()) -> Orchestration:
+         algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = (),
+         speed: float | None = None) -> Orchestration:
     """Read, override and validate an orchestration; resolve its FMUs and connections."""
     path = Path(path)
     if not path.exists():
@@ -148,6 +149,12 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
             known[name]["value"] = float(value)
         except ValueError:
             raise CosimError(f"--source {s!r}: expected NAME=NUMBER") from None
+    if speed is not None:
+        if "track" not in raw:
+            raise CosimError(f"--speed {speed}: {path} has no track (the speed is the track's)")
+        if not (math.isfinite(speed) and speed > 0.0):
+            raise CosimError(f"--speed {speed}: expected a forward speed > 0 m/s")
+        raw["track"]["speed"] = float(speed)
     if stop_time is not None:
         raw["stop_time"] = stop_time
     if step_size is not None:
@@ -252,6 +259,15 @@ def _port_members(info: FmuInfo, port: str) -> dict[str, str]:
     return out
 
 
+def _port_members_deep(info: FmuInfo, port: str) -> list[str]:
+    """``axis.quantity`` of the variables ``port.<axis>.<quantity>`` (two levels below the port)."""
+    out = []
+    for n in info.variables:
+        if n.startswith(port + ".") and n[len(port) + 1:].count(".") == 1:
+            out.append(n[len(port) + 1:])
+    return out
+
+
 def _expand_connections(orch: Orchestration) -> None:
     driven = orch.driven_by
 
@@ -299,6 +315,14 @@ def _expand_connections(orch: Orchestration) -> None:
 def _port_connection(orch, base, a_inst, a_port, b_inst, b_port, add):
     a = _port_members(orch.fmus[a_inst], a_port)
     b = _port_members(orch.fmus[b_inst], b_port)
+    if not a and not b:  # two ports with several axes each ("ws.cog" to "contact.wheelset"): axis by axis
+        axes_a = {n.rsplit(".", 1)[0] for n in _port_members_deep(orch.fmus[a_inst], a_port)}
+        axes_b = {n.rsplit(".", 1)[0] for n in _port_members_deep(orch.fmus[b_inst], b_port)}
+        common = sorted(axes_a & axes_b)
+        if common:
+            for ax in common:
+                _port_connection(orch, base, a_inst, f"{a_port}.{ax}", b_inst, f"{b_port}.{ax}", add)
+            return
     if not a:
         raise CosimError(f"{orch.path}: {base}.from: {a_inst}.{a_port!r} is neither a variable nor a port of "
                          f"{a_inst!r}; its ports are {', '.join(_ports(orch.fmus[a_inst])) or 'none'}")
@@ -381,7 +405,7 @@ def _check_order(orch: Orchestration) -> None:
 
 
 def track_file(orch: Orchestration) -> Path | None:
-    if not orch.track:
+    if not orch.track or "file" not in orch.track:
         return None
     p = Path(orch.track["file"])
     return p if p.is_absolute() else orch.path.parent / p

@@ -49,7 +49,7 @@ def effective_parameters(orch: _orch.Orchestration, instance: str) -> dict:
 
 
 def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None, algorithm=None,
-             extrapolation=None, log: bool = True, sources=()) -> RunResult:
+             extrapolation=None, log: bool = True, sources=(), speed=None) -> RunResult:
     """Run an orchestration (a path or a loaded :class:`Orchestration`); log to ``output``.
 
     Returns a :class:`RunResult`; raises :class:`CosimError` for bad input.  When the run
@@ -58,16 +58,19 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
     """
     orch = orchestration if isinstance(orchestration, _orch.Orchestration) else _orch.load(
         orchestration, sets=sets, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-        extrapolation=extrapolation, sources=sources)
+        extrapolation=extrapolation, sources=sources, speed=speed)
     source = None
     if orch.track:
         tpath = _orch.track_file(orch)
-        try:
-            tr = _track.read(tpath)
-        except CosimError as e:
-            raise CosimError(f"{orch.path}: track.file: {e}") from None
+        if tpath is None:
+            tr = _track.Track.perfect()
+        else:
+            try:
+                tr = _track.read(tpath)
+            except CosimError as e:
+                raise CosimError(f"{orch.path}: track.file: {e}") from None
         source = _track.TrackSource(tr, orch.track["speed"], orch.track.get("start_distance", 0.0),
-                                    orch.track_inputs)
+                                    orch.track_inputs, orch.track.get("rail_spacing", 1.5))
         source.check_covers(orch.start_time, orch.stop_time, f"{orch.path}: track")
 
     external = ExternalInputs(source, TimeSource(orch.source_inputs))
@@ -94,7 +97,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
         if log:
             out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
             attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
-            if source is not None:
+            if source is not None and not source.track.ideal:
                 attachments[f"track/{source.track.path.name}"] = source.track.path.read_bytes()
             seen = set()
             for name, info in orch.fmus.items():

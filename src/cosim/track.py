@@ -32,6 +32,14 @@ ISO8608_CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
 ISO8608_N0 = 0.1
 
 
+# rail geometry columns that may be absent: a straight, level track with nominal gauge
+OPTIONAL_COLUMNS = ("curvature", "cant", "cl", "gauge")
+# columns computed by the track source rather than read from the file
+DERIVED_COLUMNS = {"speed": "forward speed V [m/s]",
+                   "ay_frame": "lateral acceleration of the track frame V²·curvature − g·cant/rail_spacing [m/s²]"}
+G_ACC = 9.80665
+
+
 @dataclass
 class Track:
     distance: np.ndarray
@@ -39,6 +47,12 @@ class Track:
     units: dict[str, str] = field(default_factory=dict)
     metadata: dict[str, str] = field(default_factory=dict)
     path: Path | None = None
+    ideal: bool = False  # a perfect straight track: every column is zero everywhere
+
+    @classmethod
+    def perfect(cls) -> "Track":
+        """The ideal straight track (no file): every profile is zero at every distance."""
+        return cls(np.array([-1e12, 1e12]), {}, {}, {}, Path("(ideal track)"), ideal=True)
 
     @property
     def length(self) -> float:
@@ -46,8 +60,11 @@ class Track:
 
     def sample(self, column: str, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Value and slope d/ds of ``column`` at distances ``s`` (linear between rows)."""
-        d, z = self.distance, self.columns[column]
         s = np.asarray(s, dtype=float)
+        if column not in self.columns:
+            if self.ideal or column in OPTIONAL_COLUMNS:
+                return np.zeros_like(s), np.zeros_like(s)  # absent geometry column: straight, level
+        d, z = self.distance, self.columns[column]
         i = np.clip(np.searchsorted(d, s, side="right") - 1, 0, len(d) - 2)
         ds = d[i + 1] - d[i]
         slope = np.where(ds > 0, (z[i + 1] - z[i]) / np.where(ds > 0, ds, 1.0), 0.0)
@@ -71,12 +88,18 @@ class Track:
         return path
 
 
+# accepted units per column (SI first) and their factor to SI; other columns: m or 1/m or rad
+UNITS = {"m": 1.0, "mm": 1e-3, "1/m": 1.0, "1/km": 1e-3, "rad": 1.0, "mrad": 1e-3}
+COLUMN_UNITS = {"distance": ("m",), "z": ("m", "mm"), "y": ("m", "mm"), "cl": ("m", "mm"),
+                "gauge": ("m", "mm"), "cant": ("m", "mm"), "curvature": ("1/m", "1/km")}
+
+
 def read(path) -> Track:
-    """Read a track CSV; errors name the file and line."""
+    """Read a track CSV; errors name the file, the row (file line) and the column."""
     path = Path(path)
     if not path.exists():
         raise CosimError(f"track file {path} does not exist")
-    meta, header, rows = {}, None, []
+    meta, header, rows, lines = {}, None, [], []
     with open(path) as f:
         for lineno, line in enumerate(f, 1):
             line = line.strip()
@@ -89,30 +112,59 @@ def read(path) -> Track:
                 continue
             if header is None:
                 header = [h.strip() for h in line.split(",")]
+                header_line = lineno
                 continue
-            try:
-                rows.append([float(x) for x in line.split(",")])
-            except ValueError:
-                raise CosimError(f"{path}:{lineno}: expected {len(header)} numbers, got {line[:60]!r}") from None
-            if len(rows[-1]) != len(header):
-                raise CosimError(f"{path}:{lineno}: expected {len(header)} values, got {len(rows[-1])}")
+            cells = line.split(",")
+            if len(cells) != len(header):
+                raise CosimError(f"{path}: row {lineno}: expected {len(header)} values "
+                                 f"({', '.join(header)}), got {len(cells)}")
+            row = []
+            for j, x in enumerate(cells):
+                try:
+                    row.append(float(x))
+                except ValueError:
+                    raise CosimError(f"{path}: row {lineno}, column {header[j]!r}: expected a number, "
+                                     f"got {x.strip()[:30]!r}") from None
+            rows.append(row)
+            lines.append(lineno)
     if header is None or len(rows) < 2:
         raise CosimError(f"{path}: expected a header 'distance [m],z [m],...' and at least two rows")
-    names, units = [], {}
-    for h in header:
-        name, _, unit = h.partition("[")
-        names.append(name.strip())
-        units[name.strip()] = unit.rstrip("]").strip() or "m"
+    names, units, factors = [], {}, []
+    for j, h in enumerate(header):
+        name, bracket, unit = h.partition("[")
+        name, unit = name.strip(), unit.rstrip("]").strip()
+        if not bracket or not unit:
+            raise CosimError(f"{path}: row {header_line}, column {j + 1} {h!r}: expected 'name [unit]'")
+        allowed = COLUMN_UNITS.get(name, tuple(UNITS))
+        if unit not in allowed:
+            raise CosimError(f"{path}: row {header_line}, column {h!r}: unknown unit {unit!r}; "
+                             f"expected one of {', '.join(allowed)}")
+        if name in names:
+            raise CosimError(f"{path}: row {header_line}, column {h!r}: column {name!r} appears twice")
+        names.append(name)
+        factors.append(UNITS[unit])
+        units[name] = {"mm": "m", "mrad": "rad", "1/km": "1/m"}.get(unit, unit)
     if names[0] != "distance":
-        raise CosimError(f"{path}: first column must be 'distance [m]', got {header[0]!r}")
-    data = np.array(rows)
+        raise CosimError(f"{path}: row {header_line}: first column must be 'distance [m]', got {header[0]!r}")
+    data = np.array(rows) * np.array(factors)
+    bad = ~np.isfinite(data)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise CosimError(f"{path}: row {lines[i]}, column {header[j]!r}: expected a finite number, got {data[i, j]}")
     d = data[:, 0]
     if np.any(np.diff(d) < 0):
         k = int(np.argmax(np.diff(d) < 0)) + 1
-        raise CosimError(f"{path}: distance must not decrease (row {k + 1}: {d[k]} after {d[k - 1]})")
-    if not np.all(np.isfinite(data)):
-        raise CosimError(f"{path}: contains NaN or Inf values")
+        raise CosimError(f"{path}: row {lines[k]}, column {header[0]!r}: distance must not decrease "
+                         f"({d[k]:g} after {d[k - 1]:g})")
     return Track(d, {n: data[:, j + 1] for j, n in enumerate(names[1:])}, units, meta, path)
+
+
+def require(track: Track, columns, where: str = "") -> None:
+    """Error naming the file and the missing columns unless ``track`` has all ``columns``."""
+    missing = [c for c in columns if c not in track.columns and not track.ideal]
+    if missing:
+        raise CosimError(f"{where or track.path}: track {track.path} has no column(s) {', '.join(missing)}; "
+                         f"its columns are {', '.join(track.columns) or 'none'}")
 
 
 # -- generators (distance domain) --------------------------------------------------
@@ -174,15 +226,24 @@ def psd_iso8608(n, G: float, waviness: float = 2.0) -> np.ndarray:
 
 
 class TrackSource:
-    """Samples a track at each consumer's own distance s = start + offset + speed·t."""
+    """Samples a track at each consumer's own distance s = start + offset + speed·t.
 
-    def __init__(self, track: Track, speed: float, start_distance: float, inputs):
+    Besides the file's columns an input may take a derived column (``DERIVED_COLUMNS``):
+    ``speed`` (the forward speed, for contact FMUs) or ``ay_frame`` (the lateral
+    acceleration of the track-following frame in curves, for bodies).
+    """
+
+    def __init__(self, track: Track, speed: float, start_distance: float, inputs, rail_spacing: float = 1.5):
         self.track, self.speed, self.start = track, float(speed), float(start_distance)
+        self.rail_spacing = float(rail_spacing)
         self.inputs = list(inputs)
         for i, item in enumerate(self.inputs):
-            if item.column not in track.columns:
+            ok = (item.column in track.columns or item.column in DERIVED_COLUMNS or track.ideal
+                  or item.column in OPTIONAL_COLUMNS)
+            if not ok:
                 raise CosimError(f"{item.where.rsplit('.', 1)[0]}.column: track {track.path} has no column "
-                                 f"{item.column!r}; its columns are {', '.join(track.columns)}")
+                                 f"{item.column!r}; its columns are {', '.join(track.columns)} "
+                                 f"(derived: {', '.join(DERIVED_COLUMNS)})")
 
     def check_covers(self, t0: float, t1: float, where: str) -> None:
         d0, d1 = self.track.distance[0], self.track.distance[-1]
@@ -200,6 +261,18 @@ class TrackSource:
         t = np.asarray(t, dtype=float)
         out = np.empty((len(t), len(self.inputs)))
         for k, item in enumerate(self.inputs):
-            z, slope = self.track.sample(item.column, self.start + item.offset + self.speed * t)
+            s = self.start + item.offset + self.speed * t
+            if item.column == "speed":
+                out[:, k] = self.speed if item.quantity == "x" else 0.0
+                continue
+            if item.column == "ay_frame":
+                kappa, dk = self.track.sample("curvature", s)
+                cant, dc = self.track.sample("cant", s)
+                if item.quantity == "x":
+                    out[:, k] = self.speed ** 2 * kappa - G_ACC * cant / self.rail_spacing
+                else:
+                    out[:, k] = self.speed * (self.speed ** 2 * dk - G_ACC * dc / self.rail_spacing)
+                continue
+            z, slope = self.track.sample(item.column, s)
             out[:, k] = z if item.quantity == "x" else self.speed * slope
         return out

@@ -1,0 +1,169 @@
+"""Small-angle rigid bodies of a rail vehicle: car body, bogie frame, wheelset.
+
+Generalised coordinates, a subset of ``DOFS`` = (y, z, roll, pitch, yaw)
+[m, m, rad, rad, rad]: lateral and vertical displacement of the centre of
+gravity and the rotations about x (forward), y (left) and z (up), all
+perturbations in the track-following frame (no longitudinal motion: the
+vehicle runs at constant speed).
+
+An attachment point ``r = (px, py, pz)`` [m] from the centre of gravity moves,
+to first order in the angles,
+
+    ux = pitch·pz − yaw·py
+    uy = y + yaw·px − roll·pz
+    uz = z + roll·py − pitch·px
+
+so ``u = J q`` with a constant 3×5 Jacobian, and a force F at the point adds
+``Jᵀ F`` to the generalised forces (force and moment r × F).  The same holds
+for velocities and accelerations.  A body also has a port ``cog`` whose axes
+are its own coordinates (``cog.yaw.x`` is the yaw angle, ``cog.yaw.F`` a yaw
+moment [N·m]).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .slave import PortSlave
+
+DOFS = ("y", "z", "roll", "pitch", "yaw")
+AXES = ("x", "y", "z")
+ANGLE = {"y": False, "z": False, "roll": True, "pitch": True, "yaw": True}
+
+
+def jacobian(p) -> np.ndarray:
+    """3×5 map from (y, z, roll, pitch, yaw) to the (x, y, z) displacement of point p [m]."""
+    px, py, pz = (float(c) for c in p)
+    return np.array([[0.0, 0.0, 0.0, pz, -py],
+                     [1.0, 0.0, -pz, 0.0, px],
+                     [0.0, 1.0, py, -px, 0.0]])
+
+
+class RigidBodySlave(PortSlave):
+    """Base slave of a rigid body with named attachment ports.
+
+    Subclasses set ``DOF`` (the coordinates it has, a subset of ``DOFS``),
+    ``INERTIA`` (dof -> (parameter name, default, unit)), ``PORTS``
+    (port -> ((x, y, z) parameter expressions), description) and
+    ``PARAMETERS`` (geometry name -> (default, description)).  A port position is
+    given by three expressions over the geometry parameters, e.g.
+    ``("L1", "b1", "0")`` or ``("-Lc", "-b2", "-hcs")``.
+    """
+
+    DOF: tuple = DOFS
+    INERTIA: dict = {}
+    PARAMETERS: dict = {}
+    PORTS: dict = {}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for dof, (name, default, unit) in self.INERTIA.items():
+            if name not in self.p:
+                self.parameter(name, float(default), "mass" if unit == "kg" else f"moment of inertia ({dof})", unit)
+        for name, (default, text) in self.PARAMETERS.items():
+            self.parameter(name, float(default), text, "m")
+        for dof in self.DOF:
+            unit = "rad" if ANGLE[dof] else "m"
+            self.parameter(f"{dof}0", 0.0, f"initial {dof}", unit)
+            self.parameter(f"{dof}_v0", 0.0, f"initial {dof} rate", unit + "/s")
+        self.parameter("ay_frame_on", True, "apply the input ay_frame (curving) as -m·ay_frame laterally")
+        self.n = len(self.DOF)
+        self.q = np.zeros(self.n)
+        self.qd = np.zeros(self.n)
+        self._qdd = None
+        self._force_names = []
+        self.input("ay_frame", 0.0, "lateral acceleration of the track frame (V²κ − g·cant/2e)", "m/s2")
+        self._force_names.append("ay_frame")
+        for dof in self.DOF:
+            unit = "N.m" if ANGLE[dof] else "N"
+            self.input(f"cog.{dof}.F", 0.0, f"generalised force on {dof}", unit)
+            self._force_names.append(f"cog.{dof}.F")
+        for port in self.PORTS:
+            for ax in AXES:
+                self.input(f"{port}.{ax}.F", 0.0, f"force on the body at {port}, axis {ax}", "N")
+                self._force_names.append(f"{port}.{ax}.F")
+        deps = tuple(self._force_names)
+        for k, dof in enumerate(self.DOF):
+            unit = "rad" if ANGLE[dof] else "m"
+            self.output(f"cog.{dof}.x", lambda k=k: self.q[k], (), f"{dof}", unit)
+            self.output(f"cog.{dof}.v", lambda k=k: self.qd[k], (), f"{dof} rate", unit + "/s")
+            self.output(f"cog.{dof}.a", lambda k=k: self.qdd()[k], deps, f"{dof} acceleration", unit + "/s2")
+        self._rows = {}
+        for port, (expr, text) in self.PORTS.items():
+            for i, ax in enumerate(AXES):
+                key = (port, i)
+                self.output(f"{port}.{ax}.x", lambda key=key: self._rows[key] @ self.q, (), f"{text}: {ax}", "m")
+                self.output(f"{port}.{ax}.v", lambda key=key: self._rows[key] @ self.qd, (), f"{text}: {ax} rate",
+                            "m/s")
+                self.output(f"{port}.{ax}.a", lambda key=key: self._rows[key] @ self.qdd(), deps,
+                            f"{text}: {ax} acceleration", "m/s2")
+        self.initialise()
+
+    # -- geometry ------------------------------------------------------------
+    def _value(self, expr: str) -> float:
+        expr = expr.strip()
+        sign = -1.0 if expr.startswith("-") else 1.0
+        name = expr.lstrip("+-").strip()
+        try:
+            return sign * float(name)
+        except ValueError:
+            return sign * float(self.p[name])
+
+    def port_position(self, port: str) -> tuple[float, float, float]:
+        """(x, y, z) of ``port`` from the centre of gravity [m]."""
+        return tuple(self._value(e) for e in self.PORTS[port][0])
+
+    def initialise(self):
+        cols = [DOFS.index(d) for d in self.DOF]
+        self._J = {}
+        for port in self.PORTS:
+            J = jacobian(self.port_position(port))[:, cols]
+            self._J[port] = J
+            for i in range(3):
+                self._rows[(port, i)] = J[i].copy()
+        masses = []
+        for dof in self.DOF:
+            name = self.INERTIA[dof][0]
+            v = float(self.p[name])
+            if not v > 0.0:
+                raise ValueError(f"{name} must be > 0, got {v}")
+            masses.append(v)
+        self.M = np.array(masses)
+        self.q = np.array([float(self.p[f"{d}0"]) for d in self.DOF])
+        self.qd = np.array([float(self.p[f"{d}_v0"]) for d in self.DOF])
+        self._qdd = None
+
+    # -- dynamics ------------------------------------------------------------
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._qdd = None
+
+    def generalised_force(self) -> np.ndarray:
+        u = self.u
+        Q = np.array([u[f"cog.{d}.F"] for d in self.DOF])
+        for port, J in self._J.items():
+            Q += J.T @ np.array([u[f"{port}.x.F"], u[f"{port}.y.F"], u[f"{port}.z.F"]])
+        if self.p["ay_frame_on"] and "y" in self.DOF:
+            Q[self.DOF.index("y")] -= self.M[self.DOF.index("y")] * u["ay_frame"]
+        return Q
+
+    def qdd(self) -> np.ndarray:
+        if self._qdd is None:
+            self._qdd = self.generalised_force() / self.M
+        return self._qdd
+
+    def do_step(self, current_time, step_size):
+        a = self.qdd()  # forces held over the step: exact integration
+        h = step_size
+        self.q = self.q + h * self.qd + 0.5 * h * h * a
+        self.qd = self.qd + h * a
+        self._qdd = None
+        self.time = current_time + step_size
+        return True
+
+    def internal_state(self):
+        return {"q": self.q.copy(), "qd": self.qd.copy()}
+
+    def restore_internal_state(self, s):
+        self.q = np.array(s["q"], dtype=float)
+        self.qd = np.array(s["qd"], dtype=float)
+        self._qdd = None

@@ -1,0 +1,214 @@
+"""Time-domain critical speed: disturb a wheelset, measure the decay rate, search over speed.
+
+The critical speed V_cr is the lowest speed at which the hunting motion stops
+decaying.  Each trial runs the orchestration at one forward speed (the track's
+``speed``) with an initial lateral displacement of one wheelset, and fits the
+decay rate σ [1/s] of the watched signal: the slope of log RMS over windows of
+two oscillation periods in the second half of the run (σ < 0 decays, σ > 0
+grows).  A coarse grid of speeds brackets the first sign change of σ; the
+bracket is then narrowed by regula falsi on σ(V), several speeds per round, in
+parallel worker processes (pythonfmu FMUs share an interpreter, so trials run
+in separate processes).  V_cr is where the linear interpolation of σ between the
+final bracket's ends is zero.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError, SimulationStopped
+
+
+@dataclass
+class Trial:
+    speed: float  # [m/s]
+    sigma: float  # decay rate [1/s], > 0 grows
+    frequency: float  # dominant frequency [Hz]
+    amplitude: float  # peak |signal| in the fitted window
+
+
+@dataclass
+class CriticalSpeed:
+    orchestration: str
+    signal: str
+    disturbance: str
+    v_cr: float | None  # [m/s]; None when not bracketed
+    status: str  # "found" | "stable" (above the range) | "unstable" (below the range)
+    sigma_below: float | None = None  # decay rate at the bracket's lower end [1/s]
+    sigma_above: float | None = None
+    bracket: tuple | None = None  # (V_lo, V_hi) [m/s]
+    trials: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["v_cr_kmh"] = None if self.v_cr is None else self.v_cr * 3.6
+        return d
+
+
+def decay_rate(t: np.ndarray, y: np.ndarray, start_fraction: float = 0.5) -> tuple[float, float, float]:
+    """(σ [1/s], frequency [Hz], amplitude) of a free response ``y(t)`` over its last part."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    keep = t >= t[0] + start_fraction * (t[-1] - t[0])
+    t, y = t[keep], y[keep] - np.mean(y[keep]) * 0.0
+    if len(t) < 16:
+        raise CosimError("decay rate: too few samples in the fitted window")
+    crossings = np.nonzero(np.signbit(y[1:]) != np.signbit(y[:-1]))[0]
+    if len(crossings) >= 3:
+        period = 2.0 * float(np.mean(np.diff(t[crossings])))
+    else:
+        period = (t[-1] - t[0]) / 4.0
+    freq = 1.0 / period if period > 0 else 0.0
+    win = max(2.0 * period, 8 * (t[1] - t[0]))
+    n_win = int((t[-1] - t[0]) // win)
+    if n_win < 3:
+        win = (t[-1] - t[0]) / 3.0
+        n_win = 3
+    centres, logs = [], []
+    for k in range(n_win):
+        sel = (t >= t[0] + k * win) & (t < t[0] + (k + 1) * win)
+        r = float(np.sqrt(np.mean(y[sel] ** 2))) if sel.any() else 0.0
+        if r > 0.0 and np.isfinite(r):
+            centres.append(float(np.mean(t[sel])))
+            logs.append(np.log(r))
+    if len(centres) < 2:
+        return -np.inf, freq, 0.0
+    sigma = float(np.polyfit(centres, logs, 1)[0])
+    return sigma, freq, float(np.max(np.abs(y)))
+
+
+def _trial(job) -> dict:
+    """One run at one speed (in a worker process); returns a Trial as a dict or an error."""
+    path, speed, sets, signal, stop_time, step_size = job
+    from cosim import orchestration as _orch
+    from cosim.log import read
+    from cosim.run import simulate
+
+    try:
+        orch = _orch.load(path, sets=sets, speed=speed, stop_time=stop_time, step_size=step_size)
+        orch.log_patterns = [signal]
+        with tempfile.TemporaryDirectory(prefix="cosim_vcr_") as tmp:
+            out = Path(tmp) / "trial.mcap"
+            try:
+                simulate(orch, output=out)
+            except SimulationStopped:  # a run-away (NaN/Inf) is growth: read what was logged
+                if not out.exists():
+                    raise
+            data = read(out, signals=[signal])
+            if signal not in data:
+                raise CosimError(f"signal {signal!r} is not an output of the orchestration")
+            y = data[signal]
+            ok = np.isfinite(y)
+            sigma, freq, amp = decay_rate(data.time[ok], y[ok])
+            if not ok.all():
+                sigma = max(sigma, 1.0)
+        return {"speed": speed, "sigma": sigma, "frequency": freq, "amplitude": amp}
+    except CosimError as e:
+        return {"speed": speed, "error": str(e)}
+
+
+def _pool(workers: int):
+    return mp.get_context("spawn").Pool(workers) if workers > 1 else None
+
+
+def _default_disturbance(orch) -> str:
+    for name, spec in orch.instances.items():
+        if spec["fmu"] == "wheelset":
+            return f"{name}.y0=0.003"
+    raise CosimError(f"{orch.path}: no wheelset instance to disturb; give --disturb INSTANCE.PARAM=VALUE")
+
+
+def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float = 0.005, workers: int = 2,
+           sets=(), disturbance: str | None = None, signal: str | None = None, stop_time: float | None = None,
+           step_size: float | None = None, max_rounds: int = 12, progress=None) -> CriticalSpeed:
+    """Find the critical speed of orchestration ``path`` in [v_min, v_max] m/s."""
+    from cosim import orchestration as _orch
+
+    if not (0.0 < v_min < v_max):
+        raise CosimError(f"critical speed: expected 0 < --min < --max, got {v_min} and {v_max} m/s")
+    orch = _orch.load(path, sets=list(sets), speed=v_min)  # validates everything once, builds FMUs
+    disturbance = disturbance or _default_disturbance(orch)
+    if signal is None:
+        inst = disturbance.split(".", 1)[0]
+        signal = f"{inst}.cog.y.x"
+    inst, var = signal.split(".", 1) if "." in signal else (signal, "")
+    if inst not in orch.fmus or var not in orch.fmus[inst].variables:
+        raise CosimError(f"critical speed: --signal {signal!r} is not a variable of the orchestration")
+    all_sets = [*sets, disturbance]
+    trials: list[Trial] = []
+    pool = _pool(workers)
+
+    def run(speeds):
+        jobs = [(str(path), float(v), all_sets, signal, stop_time, step_size) for v in speeds]
+        results = pool.map(_trial, jobs) if pool else [_trial(j) for j in jobs]
+        for r in results:
+            if "error" in r:
+                raise CosimError(f"critical speed: run at {r['speed']:g} m/s failed: {r['error']}")
+            trials.append(Trial(**r))
+            if progress:
+                progress(trials[-1])
+        return [Trial(**r) for r in results]
+
+    try:
+        grid = np.linspace(v_min, v_max, max(points, 2))
+        first = run(grid)
+        res = CriticalSpeed(str(path), signal, disturbance, None, "stable", trials=trials)
+        if first[0].sigma >= 0.0:
+            res.status, res.sigma_above = "unstable", first[0].sigma
+            return res
+        lo = hi = None
+        for a, b in zip(first[:-1], first[1:]):
+            if a.sigma < 0.0 <= b.sigma:
+                lo, hi = a, b
+                break
+        if lo is None:
+            res.sigma_below = first[-1].sigma
+            return res
+        for _ in range(max_rounds):
+            if (hi.speed - lo.speed) <= tolerance * lo.speed:
+                break
+            v_star = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
+            width = hi.speed - lo.speed
+            v_star = min(max(v_star, lo.speed + 0.02 * width), hi.speed - 0.02 * width)
+            d = 0.5 * tolerance * v_star
+            speeds = [v_star - d, v_star + d] if workers >= 2 else [v_star]
+            speeds += list(np.linspace(lo.speed, hi.speed, workers + 1)[1:-1])[: max(0, workers - 2)]
+            for tr in sorted(run(speeds), key=lambda x: x.speed):
+                if lo.speed < tr.speed < hi.speed:
+                    if tr.sigma < 0.0:
+                        lo = tr if tr.speed > lo.speed else lo
+                    elif tr.speed < hi.speed:
+                        hi = tr
+        v_cr = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
+        res.v_cr, res.status = float(v_cr), "found"
+        res.sigma_below, res.sigma_above, res.bracket = lo.sigma, hi.sigma, (lo.speed, hi.speed)
+        return res
+    finally:
+        if pool:
+            pool.close()
+            pool.join()
+
+
+def format_result(r: CriticalSpeed) -> str:
+    lines = [f"{r.orchestration}: disturbance {r.disturbance}, watching {r.signal}"]
+    for tr in sorted(r.trials, key=lambda x: x.speed):
+        lines.append(f"  V {tr.speed:9.3f} m/s ({tr.speed * 3.6:8.2f} km/h)  decay rate {tr.sigma:+9.4f} 1/s  "
+                     f"{tr.frequency:6.3f} Hz")
+    if r.status == "found":
+        lines.append(f"critical speed {r.v_cr:.3f} m/s = {r.v_cr * 3.6:.2f} km/h "
+                     f"(bracket {r.bracket[0]:.3f}–{r.bracket[1]:.3f} m/s, decay rate {r.sigma_below:+.4f} → "
+                     f"{r.sigma_above:+.4f} 1/s)")
+    elif r.status == "stable":
+        lines.append(f"stable over the whole range (decay rate {r.sigma_below:+.4f} 1/s at the top): "
+                     f"V_cr is above it")
+    else:
+        lines.append(f"unstable already at the lowest speed (decay rate {r.sigma_above:+.4f} 1/s)")
+    return "\n".join(lines)
+
+
+def default_workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 4))

@@ -1,0 +1,286 @@
+"""Rail vehicle orchestrations: restrained wheelset, the 002 car and trains, the 003 four-axle vehicle.
+
+Each function returns an orchestration (a JSON-ready dict) assembled from the
+built-in body, strut and contact FMUs; ``cosim vehicle …`` writes them to
+files.  Naming inside one car (prefix ``cNN_`` in trains): ``body``,
+``bogie1``/``bogie2`` (front/rear), ``ws1`` … ``ws4`` (front to rear),
+``rail1`` … ``rail4`` (their contacts), and one strut per suspension
+location, axis and side: ``p{x,y,z}{j}{l,r}`` between bogie and wheelset j,
+``s{x,y,z}{i}{l,r}`` between body and bogie i.  Struts are one-dimensional:
+their terminals' axis is called z (their line of action) whatever body axis
+they join.  Couplers between cars: ``cpk{i}`` (spring) and ``cpc{i}`` (damper).
+"""
+from __future__ import annotations
+
+import math
+
+from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the contact FMU's own kernel
+
+# --- 002 paper (Wang et al., connected multi-car train), Table 2 -----------------------------
+T2 = {"m_c": 8041.3, "m_t": 350.26, "m_w": 1117.9, "I_cx": 31931.0, "I_cy": 386009.0, "I_cz": 357603.0,
+      "I_tx": 118.0, "I_ty": 668.0, "I_tz": 784.0, "I_wx": 608.1, "I_wz": 608.1, "r0": 0.43, "a": 0.7175,
+      "lambda": 0.05, "b1": 1.0, "b2": 1.29, "L1": 1.39, "h_T": 0.47, "h_S": 1.2,
+      "K_px": 9e5, "K_py": 3.9e5, "K_pz": 4.32e5, "C_px": 1e4, "C_py": 1e4, "C_pz": 3e4,
+      "K_sx": 4.5e3, "K_sy": 4.5e3, "K_sz": 4.5e5, "C_sx": 9e4, "C_sy": 1.8e3, "C_sz": 4e3,
+      "K_w": 1e6, "f11": 2.212e6, "f12": 3120.0, "f22": 16.0, "f33": 2.563e6, "W": 3.2e4}
+# not printed in the paper: half bogie-centre distance (Manchester benchmark) and half car length
+LC_002, LE_002 = 9.5, 12.5
+# 002 Table 4: S2 at all six locations (c [Ns/m], b [kg]) and MS1 (c_m, b_m, Z_e = num/den)
+S2_TABLE4 = {"px": (450.0, 81.0), "py": (3738.0, 971.0), "pz": (1e5, 5000.0),
+             "sx": (1e5, 0.0), "sy": (13851.0, 0.0), "sz": (1e5, 5000.0)}
+MS1_TABLE4 = {"px": (111.2, 0.4, "4.335e5 1.064e6 3.222e5 / 1 2.034e6 3.698e6"),
+              "py": (47.4, 1628.8, "985.579 532.446 2.158e6 / 1 1.78e5 9.784e4"),
+              "pz": (99987.9, 4999.5, "1397.327 4.786e4 1.308e7 / 1 3.47e5 1.184e7"),
+              "sx": (99563.7, 0.0, "190.294 158.817 1.676e6 / 1 7.76e5 6.56e5"),
+              "sy": (8.8, 4.7, "2.337e4 9.938e5 5.456e6 / 1 5.521e4 2.058e6"),
+              "sz": (99670.5, 4999.9, "1.605e5 2.176e6 5.989e6 / 1 4.925e4 4.32e5")}
+COUPLER_002 = {"K_by": 20e3, "h_k": 0.75, "C_by": 50e3, "h_c": 1.5}
+
+SIDES = ("l", "r")
+AXES = ("x", "y", "z")
+
+
+def _strut(network: str, **values) -> dict:
+    return {"fmu": "strut", "parameters": {"network": network, **values}}
+
+
+def _connect(conns: list, a: str, b: str, text: str | None = None) -> None:
+    c = {"from": a, "to": b}
+    if text:
+        c["description"] = text
+    conns.append(c)
+
+
+def _track_inputs(inputs: list, rail: str, offset: float) -> None:
+    for port, col in (("irr.y", "y"), ("irr.z", "z"), ("irr.cl", "cl"), ("gauge", "gauge"),
+                      ("curvature", "curvature"), ("V", "speed")):
+        inputs.append({"to": f"{rail}.{port}", "column": col, "offset": round(offset, 6)})
+
+
+def _car(inst: dict, conns: list, inputs: list, p: str, x0: float, geo: dict, bodies: dict, contact: dict,
+         suspension) -> None:
+    """Add one car (prefix ``p``, centre ``x0`` m ahead of the vehicle reference)."""
+    inst[f"{p}body"] = {"fmu": "carbody", "description": "car body", "parameters": dict(bodies["body"])}
+    inputs.append({"to": f"{p}body.ay_frame", "column": "ay_frame", "offset": round(x0, 6)})
+    for i, sx in ((1, 1.0), (2, -1.0)):
+        b = f"{p}bogie{i}"
+        inst[b] = {"fmu": "bogie", "description": f"bogie {i}", "parameters": dict(bodies["bogie"])}
+        inputs.append({"to": f"{b}.ay_frame", "column": "ay_frame", "offset": round(x0 + sx * geo["Lc"], 6)})
+        for side in SIDES:
+            for ax in AXES:
+                s = f"{p}s{ax}{i}{side}"
+                inst[s] = suspension(f"s{ax}")
+                _connect(conns, f"{p}body.s{i}{side}.{ax}", f"{s}.top.z")
+                _connect(conns, f"{b}.s{side}.{ax}", f"{s}.bottom.z")
+        for k, wx in ((1, 1.0), (2, -1.0)):
+            j = 2 * (i - 1) + k
+            w, r = f"{p}ws{j}", f"{p}rail{j}"
+            x = x0 + sx * geo["Lc"] + wx * geo["L1"]
+            inst[w] = {"fmu": "wheelset", "description": f"wheelset {j}", "parameters": dict(bodies["wheelset"])}
+            inst[r] = {"fmu": "rail_contact", "description": f"rail-wheel contact of wheelset {j}",
+                       "parameters": dict(contact)}
+            _connect(conns, f"{w}.cog", f"{r}.wheelset")
+            _track_inputs(inputs, r, x)
+            inputs.append({"to": f"{w}.ay_frame", "column": "ay_frame", "offset": round(x, 6)})
+            for side in SIDES:
+                for ax in AXES:
+                    s = f"{p}p{ax}{j}{side}"
+                    inst[s] = suspension(f"p{ax}")
+                    _connect(conns, f"{b}.p{k}{side}.{ax}", f"{s}.top.z")
+                    _connect(conns, f"{w}.{side}.{ax}", f"{s}.bottom.z")
+
+
+def _log(prefixes) -> dict:
+    pats = []
+    for p in prefixes:
+        pats += [f"{p}body.cog.*", f"{p}body.floor*.y.a", f"{p}body.floor*.z.a", f"{p}bogie*.cog.*",
+                 f"{p}ws*.cog.*", f"{p}rail*.sumY", f"{p}rail*.Y_*", f"{p}rail*.Q_*", f"{p}rail*.Tgamma_*",
+                 f"{p}rail*.y_rel"]
+    return {"signals": pats, "decimation": 4}
+
+
+# --- restrained wheelset ------------------------------------------------------------------------
+def restrained_wheelset(speed: float = 60.0, kx: float = 4e5, ky: float = 2e5, cx: float = 0.0,
+                        cy: float = 0.0) -> dict:
+    """One wheelset on its contact, held to a fixed frame by lateral and longitudinal struts at ±b1."""
+    inst = {"wheelset": {"fmu": "wheelset", "description": "002 wheelset (Table 2)",
+                         "parameters": {"m": T2["m_w"], "Ixx": T2["I_wx"], "Izz": T2["I_wz"], "b1": 1.0}},
+            "contact": {"fmu": "rail_contact", "description": "linear Kalker creep, 002 Table 2 coefficients",
+                        "parameters": {"f11": T2["f11"], "f12": T2["f12"], "f22": T2["f22"], "f33": T2["f33"],
+                                       "lambda": T2["lambda"], "r0": T2["r0"], "a": T2["a"], "W": T2["W"],
+                                       "kz": T2["K_w"], "gravitational_stiffness": False,
+                                       "gravitational_angular_stiffness": False, "spin": False}}}
+    conns = [{"from": "wheelset.cog", "to": "contact.wheelset", "description": "wheelset motion to the contact, "
+              "creep forces and moments back (axes y, z, roll, yaw)"}]
+    for side in SIDES:
+        inst[f"lat_{'left' if side == 'l' else 'right'}"] = {
+            **_strut("S1", k=ky, c=cy), "description": f"lateral strut to the fixed frame, {side} axlebox"}
+        inst[f"lon_{'left' if side == 'l' else 'right'}"] = {
+            **_strut("S1", k=kx, c=cx), "description": f"longitudinal strut to the fixed frame, {side} axlebox"}
+        conns.append({"from": f"wheelset.{side}.y", "to": f"lat_{'left' if side == 'l' else 'right'}.bottom.z"})
+        conns.append({"from": f"wheelset.{side}.x", "to": f"lon_{'left' if side == 'l' else 'right'}.bottom.z"})
+    inputs = []
+    _track_inputs(inputs, "contact", 0.0)
+    return {
+        "description": ("A wheelset on its rail-wheel contact (002 Table 2 wheelset and creep coefficients), held "
+                        "to a fixed frame by two lateral and two longitudinal struts (k || c) at the axleboxes "
+                        "(±1 m). Gravitational stiffness and spin are off, so the equations are the classical "
+                        "two-DOF hunting model; an initial lateral displacement (--set wheelset.y0=0.003) decays "
+                        "below the critical speed and grows above it: cosim critical-speed finds it."),
+        "instances": inst, "connections": conns, "start_time": 0.0, "stop_time": 4.0, "step_size": 5e-4,
+        "algorithm": {"name": "jacobi", "extrapolation": 2},
+        "track": {"speed": speed, "inputs": inputs},
+        "log": {"signals": ["wheelset.cog.*", "contact.*"], "decimation": 2},
+    }
+
+
+# --- the 002 car and trains ---------------------------------------------------------------------
+def _suspension_002(layout: str):
+    def make(loc: str) -> dict:
+        K, C = T2[f"K_{loc}"], T2[f"C_{loc}"]
+        if layout == "S1":
+            return _strut("S1", k=K, c=C)
+        if layout == "S2":
+            c, b = S2_TABLE4[loc]
+            return _strut("S2", k=K, c=c, b=b)
+        if layout == "MS1":
+            c_m, b_m, tf = MS1_TABLE4[loc]
+            return {"fmu": "mechatronic", "parameters": {"layout": "MS1", "k": K, "c_m": c_m, "b_m": b_m,
+                                                         "circuit1": f"tf: {tf}"}}
+        raise ValueError(f"layout {layout!r}: expected S1, S2 or MS1")
+    return make
+
+
+def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str | None = None,
+              stop_time: float = 6.0, step_size: float = 1e-3) -> dict:
+    """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers."""
+    if cars < 1:
+        raise ValueError("cars must be >= 1")
+    geo = {"Lc": LC_002, "L1": T2["L1"]}
+    bodies = {"body": {"m": T2["m_c"], "Ixx": T2["I_cx"], "Iyy": T2["I_cy"], "Izz": T2["I_cz"], "Lc": LC_002,
+                       "b2": T2["b2"], "hcs": T2["h_S"] - T2["h_T"], "Le": LE_002,
+                       "hk": COUPLER_002["h_k"], "hc": COUPLER_002["h_c"]},
+              "bogie": {"m": T2["m_t"], "Ixx": T2["I_tx"], "Iyy": T2["I_ty"], "Izz": T2["I_tz"], "L1": T2["L1"],
+                        "b1": T2["b1"], "b2": T2["b2"], "hs": T2["h_T"], "hp": 0.0},
+              "wheelset": {"m": T2["m_w"], "Ixx": T2["I_wx"], "Izz": T2["I_wz"], "b1": T2["b1"]}}
+    contact = {k: T2[k] for k in ("f11", "f12", "f22", "f33", "lambda", "r0", "a", "W")}
+    contact["kz"] = T2["K_w"]
+    inst, conns, inputs = {}, [], []
+    prefixes = [f"c{n + 1:02d}_" if cars > 1 else "" for n in range(cars)]
+    for n, p in enumerate(prefixes):
+        _car(inst, conns, inputs, p, -n * 2 * LE_002, geo, bodies, contact, _suspension_002(layout))
+    for n in range(cars - 1):
+        a, b = prefixes[n], prefixes[n + 1]
+        inst[f"cpk{n + 1}"] = {**_strut("k", k=COUPLER_002["K_by"]), "description": "coupler spring (002 Fig. 4)"}
+        inst[f"cpc{n + 1}"] = {**_strut("c", c=COUPLER_002["C_by"]), "description": "coupler damper (002 Fig. 4)"}
+        _connect(conns, f"{a}body.rear_k.y", f"cpk{n + 1}.top.z")
+        _connect(conns, f"{b}body.front_k.y", f"cpk{n + 1}.bottom.z")
+        _connect(conns, f"{a}body.rear_c.y", f"cpc{n + 1}.top.z")
+        _connect(conns, f"{b}body.front_c.y", f"cpc{n + 1}.bottom.z")
+    implicit = layout != "S1"
+    what = {"S1": "S1 (spring || damper) at all six locations with the Table 2 defaults",
+            "S2": "S2 (spring || damper || inerter) at all six locations with the Table 4 values",
+            "MS1": "MS1 (spring || mechatronic unit, Z_e as a transfer function) at all six locations, Table 4"}
+    doc = (f"The 002 paper's 31-DOF car (car body, two bogies, four wheelsets; Table 2), {what[layout]}"
+           + (f", {cars} cars joined by lateral couplers (K_by 20 kN/m at 0.75 m, C_by 50 kNs/m at 1.5 m)"
+              if cars > 1 else "")
+           + ". Not printed in the paper and taken here: bogie centres at ±9.5 m (Manchester benchmark), car "
+             "length 25 m, bogie centre of gravity at axle height. cosim critical-speed finds the hunting speed "
+             "from a lateral disturbance of the leading wheelset.")
+    orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,
+            "stop_time": stop_time, "step_size": step_size,
+            "algorithm": ({"name": "implicit", "extrapolation": 2, "tolerance": 1e-6, "max_iterations": 50, "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 8}}
+                          if implicit else {"name": "jacobi", "extrapolation": 2}),
+            "track": {"speed": speed, "inputs": inputs}, "log": _log(prefixes)}
+    if track:
+        orch["track"]["file"] = track
+    return orch
+
+
+# --- the 003 four-axle vehicle ------------------------------------------------------------------
+# Manchester benchmark passenger vehicle (Iwnicki 1998, via reference-data.md) for the masses, the
+# geometry and the suspension the 003 paper does not print; 003 Table 1/Table 2 for the trailing-arm bush.
+MANCHESTER = {"m_w": 1813.0, "I_wx": 1120.0, "I_wz": 1120.0, "m_t": 2615.0, "I_tx": 1722.0, "I_ty": 1476.0,
+              "I_tz": 3067.0, "m_c": 32000.0, "I_cx": 56800.0, "I_cy": 1.97e6, "I_cz": 1.97e6,
+              "K_pz": 1.22e6, "C_pz": 4e3, "K_sz": 430e3, "C_sz": 20e3, "K_sy": 160e3, "C_sy": 32e3,
+              "K_sx": 160e3, "r0": 0.46, "b": 1.0, "L1": 1.28, "Lc": 9.5, "h_body": 1.8, "h_bogie": 0.6,
+              "h_sec": 0.8275, "h_prim": 0.46}
+BUSH_003 = {"k_by": 1.75e6, "K_sy": 0.5e6, "k_bx": 7.0e6, "c_bx": 7e3, "k_cx": 14e6, "K_sx": 0.5e6}
+# 003 Table 2: lateral k1y, k2y [N/m], c_by [Ns/m], b_by [kg], PYS [N·m/rad] -> k_bx = PYS/(2a²) − K_sx
+LAYOUTS_003 = {"S1": (3.50e6, None, 1.75e3, None, 15.00e6), "S1_a": (3.38e6, None, 1.93e3, None, 14.72e6),
+               "S1_b": (10.0e6, None, 50.0e3, None, 11.92e6), "S2": (4.17e6, None, 38.45e3, 3905.63, 7.99e6),
+               "S3": (9.09e6, None, 50.0e3, 6829.94, 8.83e6), "S4": (9.24e6, 10.0e6, 50.0e3, 2550.0, 7.99e6)}
+# the paper's Fig. 5 is not in the text; assumed topologies of the 1k1c1b layouts (k = k_by + K_sy static)
+NETWORKS_003 = {"S1": "k || (k2 + c)", "S1_a": "k || (k2 + c)", "S1_b": "k || (k2 + c)",
+                "S2": "k || (k2 + (c || b))", "S3": "k || (k2 + c + b)", "S4": "k || (k2 + (b || (k3 + c)))"}
+G_STEEL, E_STEEL, NU_STEEL = 8.0e10, 2.1e11, 0.3
+
+
+def hertz_ab(wheel_load: float, wheel_radius: float, rail_radius: float = 0.3) -> float:
+    """Product ab [m²] of the contact ellipse's semi-axes, taking a circular contact of the
+    equivalent radius 1/(2·sqrt(A·B)) (Hertz, steel on steel)."""
+    A, B = 1.0 / (2 * wheel_radius), 1.0 / (2 * rail_radius)
+    r_e = 1.0 / (2.0 * math.sqrt(A * B))
+    e_star = E_STEEL / (2 * (1 - NU_STEEL ** 2))
+    c = (3 * wheel_load * r_e / (4 * e_star)) ** (1.0 / 3.0)
+    return c * c
+
+
+def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5, track: str | None = None,
+                  stop_time: float | None = None, step_size: float = 1e-3) -> dict:
+    """The 003 paper's four-axle passenger vehicle with primary lateral layout ``layout``."""
+    if layout not in LAYOUTS_003:
+        raise ValueError(f"layout {layout!r}: expected one of {', '.join(LAYOUTS_003)}")
+    M = MANCHESTER
+    k1y, k2y, c_by, b_by, pys = LAYOUTS_003[layout]
+    k_bx = pys / (2 * M["b"] ** 2) - BUSH_003["K_sx"]
+    W = (M["m_c"] / 4 + M["m_t"] / 2 + M["m_w"]) * 9.81
+    f11, f12, f22, f33 = kalker_coefficients(G_STEEL, hertz_ab(W / 2, M["r0"]))
+    contact = {"f11": f11, "f12": f12, "f22": f22, "f33": f33, "lambda": conicity, "r0": M["r0"], "a": 0.75,
+               "W": W, "kz": 5e7, "cz": 2e4}
+    geo = {"Lc": M["Lc"], "L1": M["L1"]}
+    bodies = {"body": {"m": M["m_c"], "Ixx": M["I_cx"], "Iyy": M["I_cy"], "Izz": M["I_cz"], "Lc": M["Lc"],
+                       "b2": M["b"], "hcs": M["h_body"] - M["h_sec"], "Le": 11.5, "hf": 1.1 - M["h_body"]},
+              "bogie": {"m": M["m_t"], "Ixx": M["I_tx"], "Iyy": M["I_ty"], "Izz": M["I_tz"], "L1": M["L1"],
+                        "b1": M["b"], "b2": M["b"], "hs": M["h_sec"] - M["h_bogie"],
+                        "hp": M["h_prim"] - M["h_bogie"]},
+              "wheelset": {"m": M["m_w"], "Ixx": M["I_wx"], "Izz": M["I_wz"], "b1": M["b"]}}
+    lateral = {"k": BUSH_003["k_by"] + BUSH_003["K_sy"], "k2": k1y, "c": c_by}
+    if b_by is not None:
+        lateral["b"] = b_by
+    if k2y is not None:
+        lateral = {"k": lateral["k"], "k2": k1y, "k3": k2y, "c": c_by, "b": b_by}
+
+    def suspension(loc: str) -> dict:
+        if loc == "py":
+            return _strut(NETWORKS_003[layout], **lateral)
+        if loc == "px":
+            return _strut("k || (k2 + c)", k=k_bx + BUSH_003["K_sx"], k2=BUSH_003["k_cx"], c=BUSH_003["c_bx"])
+        if loc == "pz":
+            return _strut("S1", k=M["K_pz"], c=M["C_pz"])
+        if loc == "sx":
+            return _strut("S1", k=M["K_sx"], c=0.0)
+        if loc == "sy":
+            return _strut("S1", k=M["K_sy"], c=M["C_sy"])
+        return _strut("S1", k=M["K_sz"], c=M["C_sz"])
+
+    inst, conns, inputs = {}, [], []
+    _car(inst, conns, inputs, "", 0.0, geo, bodies, contact, suspension)
+    length = 5000.0
+    doc = (f"The 003 paper's four-axle passenger vehicle with primary lateral layout {layout} "
+           f"({NETWORKS_003[layout]}, Table 2: k1y {k1y / 1e6:g} MN/m, c_by {c_by / 1e3:g} kNs/m"
+           + (f", b_by {b_by:g} kg" if b_by else "") + (f", k2y {k2y / 1e6:g} MN/m" if k2y else "")
+           + f"; primary yaw stiffness {pys / 1e6:g} MN·m/rad, so k_bx = {k_bx / 1e6:.3f} MN/m), conicity "
+           f"{conicity:g}, {speed:g} m/s. The paper gives only the trailing-arm bush; masses, geometry and the "
+           "rest of the suspension are the Manchester benchmark vehicle's (Iwnicki 1998). The Fig. 5 topologies "
+           "of S2–S4 are not in the text and are assumed. Ride comfort is the RMS lateral acceleration at the "
+           "floor above each bogie (body.floor1.y.a, body.floor2.y.a).")
+    orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,
+            "stop_time": stop_time if stop_time is not None else round((length - 40.0) / speed, 3),
+            "step_size": step_size, "algorithm": {"name": "jacobi", "extrapolation": 2},
+            "track": {"speed": speed, "start_distance": 20.0, "inputs": inputs}, "log": _log([""])}
+    if track:
+        orch["track"]["file"] = track
+    if layout in ("S2", "S3", "S4"):
+        orch["algorithm"] = {"name": "implicit", "extrapolation": 2, "tolerance": 1e-6, "max_iterations": 50, "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 8}}
+    return orch
