@@ -20,8 +20,6 @@ the step, between the value at the previous step's end and the value set for
 this step (the master sets kinematic inputs at the step's end when it
 extrapolates).
 """
-import numpy as np
-
 from cosim_kernel import network as net
 from cosim_kernel.slave import PortSlave
 
@@ -55,30 +53,22 @@ class CosimStrut(PortSlave):
         self.initialise()
 
     def initialise(self):
-        try:
-            tree = net.parse(self.p["network"])
-            names = net.elements(tree)
-            unknown = [n for n in names if n not in ELEMENTS]
-            if unknown:
-                raise net.NetworkError(f"network {self.p['network']!r}: unknown element(s) {unknown}; "
-                                       f"available: {', '.join(ELEMENTS)}")
-        except net.NetworkError as e:
-            raise ValueError(str(e)) from None
         values = {n: float(self.p[n]) for n in ELEMENTS}
         self.skyhook = self.p["mode"] == "skyhook"
         if self.p["mode"] not in ("passive", "skyhook"):
             raise ValueError(f"mode must be 'passive' or 'skyhook', got {self.p['mode']!r}")
         if self.skyhook:
-            if not (tree == net.Element("c") or (isinstance(tree, net.Combination) and tree.op == "parallel"
-                                                   and net.Element("c") in tree.parts)):
-                raise ValueError("skyhook mode needs damper 'c' as a parallel branch of the network")
             values["c"] = 0.0
-        self.real = net.realise(tree, values)
-        self.d0, self.d1, self.d2 = (float(v) for v in self.real.d)
-        self.C = self.real.C[0] if self.real.n_states else np.zeros(0)
-        self.hold = net.FirstOrderHold(self.real.A, self.real.B) if self.real.n_states else None
-        self.xs = np.zeros(self.real.n_states)
-        self.delta_prev = self.delta()
+        try:
+            self.net = net.NetworkForce(self.p["network"], values, allowed=ELEMENTS)
+        except net.NetworkError as e:
+            raise ValueError(str(e)) from None
+        tree = self.net.tree
+        if self.skyhook and not (tree == net.Element("c") or (isinstance(tree, net.Combination)
+                                                              and tree.op == "parallel"
+                                                              and net.Element("c") in tree.parts)):
+            raise ValueError("skyhook mode needs damper 'c' as a parallel branch of the network")
+        self.net.delta_prev = self.delta()
 
     def delta(self) -> float:
         return self.u["top.z.x"] - self.u["bottom.z.x"]
@@ -91,25 +81,19 @@ class CosimStrut(PortSlave):
 
     def force(self) -> float:
         u = self.u
-        f = (self.d0 * (u["top.z.x"] - u["bottom.z.x"]) + self.d1 * (u["top.z.v"] - u["bottom.z.v"])
-             + self.d2 * (u["top.z.a"] - u["bottom.z.a"]))
+        f = self.net.force(u["top.z.x"] - u["bottom.z.x"], u["top.z.v"] - u["bottom.z.v"],
+                           u["top.z.a"] - u["bottom.z.a"])
         if self.skyhook:
             f += self.damping() * (u["top.z.v"] - u["bottom.z.v"])
-        if self.hold is not None:
-            f += float(self.C @ self.xs)
         return f
 
     def do_step(self, current_time, step_size):
-        d1 = self.delta()
-        if self.hold is not None:
-            self.xs = self.hold.step(self.xs, self.delta_prev, d1, step_size)
-        self.delta_prev = d1
+        self.net.step(self.delta(), step_size)
         self.time = current_time + step_size
         return True
 
     def internal_state(self):
-        return {"xs": self.xs.copy(), "delta_prev": self.delta_prev}
+        return {"net": self.net.state()}
 
     def restore_internal_state(self, s):
-        self.xs = np.array(s["xs"], dtype=float)
-        self.delta_prev = s["delta_prev"]
+        self.net.restore(s["net"])

@@ -247,3 +247,47 @@ class FirstOrderHold:
         u0 = np.atleast_1d(u0)
         u1 = np.atleast_1d(u1)
         return phi @ x + g0 @ u0 + g1 @ (u1 - u0)
+
+
+class NetworkForce:
+    """The force of a network for one strut: F = d0·δ + d1·δ' + d2·δ'' + C·x [N, tension
+    positive], its internal states x integrated exactly for δ linear over each step."""
+
+    def __init__(self, text: str, values: dict, letters: str = "kcb", allowed=None):
+        tree = parse(text, letters)
+        names = elements(tree)
+        if allowed is not None:
+            unknown = [n for n in names if n not in allowed]
+            if unknown:
+                raise NetworkError(f"network {text!r}: unknown element(s) {unknown}; "
+                                   f"available: {', '.join(allowed)}")
+        self.tree = tree
+        self.real = realise(tree, values)
+        self.d0, self.d1, self.d2 = (float(v) for v in self.real.d)
+        self.C = self.real.C[0] if self.real.n_states else np.zeros(0)
+        self.hold = FirstOrderHold(self.real.A, self.real.B) if self.real.n_states else None
+        self.x = np.zeros(self.real.n_states)
+        self.delta_prev = 0.0
+
+    @property
+    def uses_acceleration(self) -> bool:
+        return self.d2 != 0.0
+
+    def force(self, d: float, dv: float, da: float) -> float:
+        f = self.d0 * d + self.d1 * dv + self.d2 * da
+        if self.hold is not None:
+            f += float(self.C @ self.x)
+        return f
+
+    def step(self, delta_end: float, h: float) -> None:
+        """Advance the states over a step during which δ goes linearly to ``delta_end``."""
+        if self.hold is not None:
+            self.x = self.hold.step(self.x, self.delta_prev, delta_end, h)
+        self.delta_prev = delta_end
+
+    def state(self):
+        return self.x.copy(), self.delta_prev
+
+    def restore(self, s) -> None:
+        self.x = np.array(s[0], dtype=float)
+        self.delta_prev = s[1]

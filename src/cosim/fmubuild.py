@@ -32,7 +32,7 @@ from cosim.errors import CosimError
 BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
             "mechatronic": "cosim_mechatronic", "rig": "cosim_rig",
             "carbody": "cosim_carbody", "bogie": "cosim_bogie", "wheelset": "cosim_wheelset",
-            "rail_contact": "cosim_rail_contact"}
+            "rail_contact": "cosim_rail_contact", "suspension": "cosim_suspension"}
 BUILD_FORMAT = 1
 
 

@@ -4,11 +4,12 @@ Each function returns an orchestration (a JSON-ready dict) assembled from the
 built-in body, strut and contact FMUs; ``cosim vehicle …`` writes them to
 files.  Naming inside one car (prefix ``cNN_`` in trains): ``body``,
 ``bogie1``/``bogie2`` (front/rear), ``ws1`` … ``ws4`` (front to rear),
-``rail1`` … ``rail4`` (their contacts), and one strut per suspension
-location, axis and side: ``p{x,y,z}{j}{l,r}`` between bogie and wheelset j,
-``s{x,y,z}{i}{l,r}`` between body and bogie i.  Struts are one-dimensional:
-their terminals' axis is called z (their line of action) whatever body axis
-they join.  Couplers between cars: ``cpk{i}`` (spring) and ``cpc{i}`` (damper).
+``rail1`` … ``rail4`` (their contacts), and at each suspension point a
+three-axis ``suspension`` element (a network per axis x, y, z): ``p{j}{l,r}``
+between bogie and wheelset j, ``s{i}{l,r}`` between body and bogie i.  Where a
+layout needs one-axis FMUs (the mechatronic MS1), each axis is its own strut,
+``p{j}{l,r}{x,y,z}``; one-axis struts call their line of action z whatever body
+axis they join.  Couplers between cars: ``cpk{i}`` (spring) and ``cpc{i}`` (damper).
 """
 from __future__ import annotations
 
@@ -57,6 +58,29 @@ def _track_inputs(inputs: list, rail: str, offset: float) -> None:
         inputs.append({"to": f"{rail}.{port}", "column": col, "offset": round(offset, 6)})
 
 
+def _suspend(inst: dict, conns: list, name: str, spec: dict, top: str, bottom: str) -> None:
+    """One suspension point: a three-axis ``suspension`` instance (``spec`` is its instance) or,
+    when ``spec`` maps axes to one-axis struts, one strut per axis named ``name`` + axis."""
+    if "fmu" in spec:
+        inst[name] = spec
+        _connect(conns, top, f"{name}.top")
+        _connect(conns, bottom, f"{name}.bottom")
+        return
+    for ax, strut in spec.items():
+        inst[f"{name}{ax}"] = strut
+        _connect(conns, f"{top}.{ax}", f"{name}{ax}.top.z")
+        _connect(conns, f"{bottom}.{ax}", f"{name}{ax}.bottom.z")
+
+
+def _three_axis(per_axis: dict) -> dict:
+    """A ``suspension`` instance from {axis: (network, {element: value})}."""
+    params = {}
+    for ax, (network, values) in per_axis.items():
+        params[f"network_{ax}"] = network
+        params.update({f"{k}_{ax}": v for k, v in values.items()})
+    return {"fmu": "suspension", "parameters": params}
+
+
 def _car(inst: dict, conns: list, inputs: list, p: str, x0: float, geo: dict, bodies: dict, contact: dict,
          suspension) -> None:
     """Add one car (prefix ``p``, centre ``x0`` m ahead of the vehicle reference)."""
@@ -67,11 +91,7 @@ def _car(inst: dict, conns: list, inputs: list, p: str, x0: float, geo: dict, bo
         inst[b] = {"fmu": "bogie", "description": f"bogie {i}", "parameters": dict(bodies["bogie"])}
         inputs.append({"to": f"{b}.ay_frame", "column": "ay_frame", "offset": round(x0 + sx * geo["Lc"], 6)})
         for side in SIDES:
-            for ax in AXES:
-                s = f"{p}s{ax}{i}{side}"
-                inst[s] = suspension(f"s{ax}")
-                _connect(conns, f"{p}body.s{i}{side}.{ax}", f"{s}.top.z")
-                _connect(conns, f"{b}.s{side}.{ax}", f"{s}.bottom.z")
+            _suspend(inst, conns, f"{p}s{i}{side}", suspension("s"), f"{p}body.s{i}{side}", f"{b}.s{side}")
         for k, wx in ((1, 1.0), (2, -1.0)):
             j = 2 * (i - 1) + k
             w, r = f"{p}ws{j}", f"{p}rail{j}"
@@ -83,11 +103,7 @@ def _car(inst: dict, conns: list, inputs: list, p: str, x0: float, geo: dict, bo
             _track_inputs(inputs, r, x)
             inputs.append({"to": f"{w}.ay_frame", "column": "ay_frame", "offset": round(x, 6)})
             for side in SIDES:
-                for ax in AXES:
-                    s = f"{p}p{ax}{j}{side}"
-                    inst[s] = suspension(f"p{ax}")
-                    _connect(conns, f"{b}.p{k}{side}.{ax}", f"{s}.top.z")
-                    _connect(conns, f"{w}.{side}.{ax}", f"{s}.bottom.z")
+                _suspend(inst, conns, f"{p}p{j}{side}", suspension("p"), f"{b}.p{k}{side}", f"{w}.{side}")
 
 
 def _log(prefixes) -> dict:
@@ -136,18 +152,24 @@ def restrained_wheelset(speed: float = 60.0, kx: float = 4e5, ky: float = 2e5, c
 
 # --- the 002 car and trains ---------------------------------------------------------------------
 def _suspension_002(layout: str):
-    def make(loc: str) -> dict:
+    def one(loc: str):
         K, C = T2[f"K_{loc}"], T2[f"C_{loc}"]
         if layout == "S1":
-            return _strut("S1", k=K, c=C)
+            return "S1", {"k": K, "c": C}
         if layout == "S2":
             c, b = S2_TABLE4[loc]
-            return _strut("S2", k=K, c=c, b=b)
-        if layout == "MS1":
-            c_m, b_m, tf = MS1_TABLE4[loc]
-            return {"fmu": "mechatronic", "parameters": {"layout": "MS1", "k": K, "c_m": c_m, "b_m": b_m,
-                                                         "circuit1": f"tf: {tf}"}}
+            return "S2", {"k": K, "c": c, "b": b}
         raise ValueError(f"layout {layout!r}: expected S1, S2 or MS1")
+
+    def make(level: str) -> dict:
+        if layout == "MS1":
+            out = {}
+            for ax in AXES:
+                c_m, b_m, tf = MS1_TABLE4[f"{level}{ax}"]
+                out[ax] = {"fmu": "mechatronic", "parameters": {"layout": "MS1", "k": T2[f"K_{level}{ax}"],
+                                                                "c_m": c_m, "b_m": b_m, "circuit1": f"tf: {tf}"}}
+            return out
+        return _three_axis({ax: one(f"{level}{ax}") for ax in AXES})
     return make
 
 
@@ -249,20 +271,16 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
     if b_by is not None:
         lateral["b"] = b_by
     if k2y is not None:
-        lateral = {"k": lateral["k"], "k2": k1y, "k3": k2y, "c": c_by, "b": b_by}
+        lateral["k3"] = k2y
 
-    def suspension(loc: str) -> dict:
-        if loc == "py":
-            return _strut(NETWORKS_003[layout], **lateral)
-        if loc == "px":
-            return _strut("k || (k2 + c)", k=k_bx + BUSH_003["K_sx"], k2=BUSH_003["k_cx"], c=BUSH_003["c_bx"])
-        if loc == "pz":
-            return _strut("S1", k=M["K_pz"], c=M["C_pz"])
-        if loc == "sx":
-            return _strut("S1", k=M["K_sx"], c=0.0)
-        if loc == "sy":
-            return _strut("S1", k=M["K_sy"], c=M["C_sy"])
-        return _strut("S1", k=M["K_sz"], c=M["C_sz"])
+    def suspension(level: str) -> dict:
+        if level == "p":
+            return _three_axis({"x": ("k || (k2 + c)", {"k": k_bx + BUSH_003["K_sx"], "k2": BUSH_003["k_cx"],
+                                                        "c": BUSH_003["c_bx"]}),
+                                "y": (NETWORKS_003[layout], lateral),
+                                "z": ("S1", {"k": M["K_pz"], "c": M["C_pz"]})})
+        return _three_axis({"x": ("S1", {"k": M["K_sx"], "c": 0.0}), "y": ("S1", {"k": M["K_sy"], "c": M["C_sy"]}),
+                            "z": ("S1", {"k": M["K_sz"], "c": M["C_sz"]})})
 
     inst, conns, inputs = {}, [], []
     _car(inst, conns, inputs, "", 0.0, geo, bodies, contact, suspension)
