@@ -193,3 +193,178 @@ def one_wheel_train(q1: dict, q2: dict, t, z_rail=0.001, f_body=0.0, ms=3500.0, 
         X[i] = Phi @ X[i - 1]
     acc = (A @ X.T).T[:, 3]
     return X[:, 0], acc
+
+
+# -- rail vehicles (independent of cosim's FMUs: written from the equations) ------------------
+RAIL_COORDS = ("y", "z", "roll", "pitch", "yaw")
+
+
+def wheelset_hunting_matrix(V, m, Izz, f11, f33, lam, r0, a, b, kx, ky, cx, cy):
+    """State matrix of the two-DOF wheelset (y, ψ) on linear creep, held by lateral springs/dampers
+    (ky, cy) and longitudinal ones (kx, cx) at ±b, each side; gravitational stiffness and spin off."""
+    M = np.diag([m, Izz])
+    K = np.array([[2 * ky, -2 * f11], [2 * f33 * a * lam / r0, 2 * kx * b * b]])
+    C = np.array([[2 * f11 / V + 2 * cy, 0.0], [0.0, 2 * f33 * a * a / V + 2 * cx * b * b]])
+    Mi = np.linalg.inv(M)
+    return np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K, -Mi @ C]])
+
+
+def eigen_critical_speed(matrix_of_speed, v_lo, v_hi, tol=1e-6):
+    """Lowest V in [v_lo, v_hi] at which the largest real part of the eigenvalues reaches zero."""
+    grow = lambda V: np.linalg.eigvals(matrix_of_speed(V)).real.max()  # noqa: E731
+    grid = np.linspace(v_lo, v_hi, 200)
+    vals = [grow(V) for V in grid]
+    for i in range(len(grid) - 1):
+        if vals[i] < 0.0 <= vals[i + 1]:
+            lo, hi = grid[i], grid[i + 1]
+            while hi - lo > tol * lo:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if grow(mid) < 0.0 else (lo, mid)
+            return 0.5 * (lo + hi)
+    return None
+
+
+class LinearRailVehicle:
+    """Monolithic linear model of rigid bodies joined by per-axis springs/dampers, with wheelsets on
+    linear creep contacts: M q'' + C(V) q' + K(V) q = 0 over the bodies' coordinates."""
+
+    def __init__(self):
+        self.index = {}  # (body, coordinate) -> position in q
+        self.mass = []
+        self.links = []  # (body_a, r_a, body_b, r_b, axis, k, c)
+        self.contacts = []  # (wheelset, params)
+
+    def body(self, name, coords, m, Ixx=0.0, Iyy=0.0, Izz=0.0):
+        inertia = {"y": m, "z": m, "roll": Ixx, "pitch": Iyy, "yaw": Izz}
+        for c in coords:
+            self.index[(name, c)] = len(self.mass)
+            self.mass.append(inertia[c])
+
+    def link(self, a, ra, b, rb, axis, k, c):
+        """Spring k and damper c along ``axis`` between point ra of body a (None: ground) and rb of b."""
+        self.links.append((a, ra, b, rb, "xyz".index(axis), k, c))
+
+    def contact(self, wheelset, **p):
+        self.contacts.append((wheelset, p))
+
+    def _point_row(self, body, r, axis):
+        """Row vector mapping q to the displacement of point r of ``body`` along ``axis``."""
+        row = np.zeros(len(self.mass))
+        if body is None:
+            return row
+        rx, ry, rz = r
+        theta = {"roll": 0, "pitch": 1, "yaw": 2}
+        # u = t + θ × r with t = (0, y, z), θ = (roll, pitch, yaw)
+        terms = {0: {"pitch": rz, "yaw": -ry}, 1: {"y": 1.0, "yaw": rx, "roll": -rz},
+                 2: {"z": 1.0, "roll": ry, "pitch": -rx}}[axis]
+        del theta
+        for coord, gain in terms.items():
+            j = self.index.get((body, coord))
+            if j is not None:
+                row[j] += gain
+        return row
+
+    def matrices(self, V):
+        n = len(self.mass)
+        M, C, K = np.diag(self.mass), np.zeros((n, n)), np.zeros((n, n))
+        for a, ra, b, rb, axis, k, c in self.links:
+            d = self._point_row(a, ra, axis) - self._point_row(b, rb, axis)
+            K += k * np.outer(d, d)
+            C += c * np.outer(d, d)
+        for w, p in self.contacts:
+            iy, ipsi, iz, ir = (self.index[(w, c)] for c in ("y", "yaw", "z", "roll"))
+            f11, f33, a, lam, r0, W = p["f11"], p["f33"], p["a"], p["lambda"], p["r0"], p["W"]
+            f12, f22 = (p.get("f12", 0.0), p.get("f22", 0.0)) if p.get("spin", True) else (0.0, 0.0)
+            kgy = W * lam / a if p.get("gravitational_stiffness", True) else 0.0
+            kgp = W * lam * a if p.get("gravitational_angular_stiffness", True) else 0.0
+            # F_y = -2 f11 (y'/V - ψ) - 2 f12 ψ'/V - kgy y ; M_z = -2 f33 (a² ψ'/V + a λ y/r0)
+            #       + 2 f12 (y'/V - ψ) - 2 f22 ψ'/V + kgp ψ   (generalised forces, moved to the left side)
+            C[iy, iy] += 2 * f11 / V
+            C[iy, ipsi] += 2 * f12 / V
+            K[iy, ipsi] += -2 * f11
+            K[iy, iy] += kgy
+            C[ipsi, ipsi] += 2 * f33 * a * a / V + 2 * f22 / V
+            K[ipsi, iy] += 2 * f33 * a * lam / r0
+            C[ipsi, iy] += -2 * f12 / V
+            K[ipsi, ipsi] += 2 * f12 - kgp
+            K[iz, iz] += 2 * p["kz"]
+            C[iz, iz] += 2 * p.get("cz", 0.0)
+            K[ir, ir] += 2 * p["kz"] * a * a
+            C[ir, ir] += 2 * p.get("cz", 0.0) * a * a
+        return M, C, K
+
+    def state_matrix(self, V):
+        M, C, K = self.matrices(V)
+        n = len(M)
+        Mi = np.linalg.inv(M)
+        return np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
+
+    def response(self, V, q0: dict, t):
+        """Free response q(t) (rows: times) from initial displacements q0 {(body, coord): value}."""
+        A = self.state_matrix(V)
+        x0 = np.zeros(A.shape[0])
+        for key, v in q0.items():
+            x0[self.index[key]] = v
+        return _free_response(A, x0, t)[:, : len(self.mass)]
+
+
+def rail_vehicle_from_orchestration(orch: dict) -> LinearRailVehicle:
+    """The linear model of a cosim rail orchestration made of carbody/bogie/wheelset bodies,
+    S1 ``suspension``/``strut`` elements and ``rail_contact`` contacts (parameters from its JSON;
+    geometry written here from the FMUs' documented port positions)."""
+    veh = LinearRailVehicle()
+    coords = {"carbody": RAIL_COORDS, "bogie": RAIL_COORDS, "wheelset": ("y", "z", "roll", "yaw")}
+    defaults = {"carbody": dict(Lc=9.5, b2=1.29, hcs=0.73, Le=12.5, hk=0.75, hc=1.5, hf=-0.6),
+                "bogie": dict(L1=1.39, b1=1.0, b2=1.29, hs=0.47, hp=0.0), "wheelset": dict(b1=1.0, hp=0.0)}
+    ports = {}
+    for name, spec in orch["instances"].items():
+        kind = spec["fmu"]
+        if kind not in coords:
+            continue
+        p = {**defaults[kind], **spec.get("parameters", {})}
+        veh.body(name, coords[kind], p["m"], p.get("Ixx", 0.0), p.get("Iyy", 0.0), p.get("Izz", 0.0))
+        if kind == "carbody":
+            for i, sx in ((1, 1), (2, -1)):
+                for side, sy in (("l", 1), ("r", -1)):
+                    ports[(name, f"s{i}{side}")] = (sx * p["Lc"], sy * p["b2"], -p["hcs"])
+            ports[(name, "front_k")] = (p["Le"], 0.0, p["hk"])
+            ports[(name, "front_c")] = (p["Le"], 0.0, p["hc"])
+            ports[(name, "rear_k")] = (-p["Le"], 0.0, p["hk"])
+            ports[(name, "rear_c")] = (-p["Le"], 0.0, p["hc"])
+        elif kind == "bogie":
+            for side, sy in (("l", 1), ("r", -1)):
+                ports[(name, f"s{side}")] = (0.0, sy * p["b2"], p["hs"])
+                for k, sx in ((1, 1), (2, -1)):
+                    ports[(name, f"p{k}{side}")] = (sx * p["L1"], sy * p["b1"], p["hp"])
+        else:
+            for side, sy in (("l", 1), ("r", -1)):
+                ports[(name, side)] = (0.0, sy * p["b1"], p["hp"])
+    ends = {}
+    for c in orch["connections"]:
+        a, b = c["from"], c["to"]
+        ends.setdefault(b.split(".")[0], {})[b.split(".", 1)[1]] = a
+    for name, spec in orch["instances"].items():
+        p = spec.get("parameters", {})
+        if spec["fmu"] == "rail_contact":
+            w = ends[name]["wheelset"].split(".")[0]
+            veh.contact(w, **{"kz": 1e6, **p})
+        elif spec["fmu"] == "suspension":
+            top, bottom = ends[name]["top"], ends[name]["bottom"]
+            ta, tp = top.split(".")
+            ba, bp = bottom.split(".")
+            for ax in "xyz":
+                if p.get(f"network_{ax}", "k || c") not in ("S1", "k || c"):
+                    raise ValueError("reference: S1 (k || c) suspensions only")
+                veh.link(ta, ports[(ta, tp)], ba, ports[(ba, bp)], ax, p.get(f"k_{ax}", 0.0), p.get(f"c_{ax}", 0.0))
+        elif spec["fmu"] == "strut":
+            e = ends.get(name, {})
+            net = p.get("network", "S2")
+            k = p.get("k", 22000.0) if "k" in net or net in ("S1", "S2") else 0.0
+            cc = p.get("c", 1500.0) if "c" in net or net in ("S1", "S2") else 0.0
+            tops = e.get("top.z")
+            bots = e.get("bottom.z")
+            ta, tp, tax = tops.split(".") if tops else (None, None, None)
+            ba, bp, bax = bots.split(".") if bots else (None, None, None)
+            axis = tax or bax
+            veh.link(ta, ports.get((ta, tp)), ba, ports.get((ba, bp)), axis, k, cc)
+    return veh
