@@ -1,7 +1,11 @@
 """One FMU instance over fmpy: variables, parameters, fast batched get/set, state.
 
 The master's hot loop calls the FMU's own ctypes functions with arrays built
-once (:meth:`FmuInstance.bind_real`), never fmpy's list-converting helpers.
+once (:meth:`FmuInstance.bind`), never fmpy's list-converting helpers.  Every
+connectable value lives in the master's float64 buffer: Integer, Enumeration
+and Boolean variables (0.0 / 1.0) are converted on their way in and out
+(:class:`MixedBinding`), so an FMU from any tool joins the same loop; String
+variables are parameters only.
 """
 from __future__ import annotations
 
@@ -42,6 +46,19 @@ def extracted(fmu: Path) -> Path:
     return _EXTRACTED[fmu]
 
 
+def _typed(vtype: str, start):
+    """A start value as its Python type (fmpy may leave it as the XML text)."""
+    if start is None or not isinstance(start, str):
+        return start
+    if vtype == "Boolean":
+        return start.strip().lower() in ("true", "1")
+    if vtype in ("Integer", "Enumeration"):
+        return int(start)
+    if vtype == "Real":
+        return float(start)
+    return start
+
+
 @dataclass
 class Variable:
     name: str
@@ -66,6 +83,7 @@ class FmuInfo:
     variables: dict[str, Variable]
     can_get_set_state: bool
     can_serialize_state: bool
+    can_vary_step: bool = True  # canHandleVariableCommunicationStepSize
     model_description_xml: bytes = field(repr=False, default=b"")
 
     @classmethod
@@ -83,7 +101,7 @@ class FmuInfo:
         variables = {}
         for v in md.modelVariables:
             variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                         v.start, getattr(v, "unit", None), v.description)
+                                         _typed(v.type, v.start), getattr(v, "unit", None), v.description)
         inputs = [n for n, v in variables.items() if v.causality == "input"]
         for u in md.outputs:
             deps = u.dependencies
@@ -96,7 +114,8 @@ class FmuInfo:
             xml = z.read("modelDescription.xml")
         cs = md.coSimulation
         return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
-                   bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate), xml)
+                   bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate),
+                   bool(cs.canHandleVariableCommunicationStepSize), xml)
 
     def names(self, causality: str) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == causality]
@@ -131,7 +150,8 @@ class FmuInstance:
         self.component = self._slave.component
         dll = self._slave.dll
         # fresh function pointers (CDLL item access does not share fmpy's wrapped ones)
-        self._fn = {n: dll[n] for n in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep",
+        self._fn = {n: dll[n] for n in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2SetInteger",
+                                        "fmi2GetInteger", "fmi2SetBoolean", "fmi2GetBoolean",
                                         "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")}
         for f in self._fn.values():
             f.restype = ctypes.c_int
@@ -204,17 +224,33 @@ class FmuInstance:
             else s.getString([v.vr])[0]
 
     # -- hot loop ------------------------------------------------------------
-    def bind_real(self, names: list[str], buffer: np.ndarray, offset: int):
-        """Pre-built (vr array, count, value pointer) for a batched get/set of ``names``
-        into ``buffer[offset:offset+len(names)]`` (a float64 array that must outlive the binding)."""
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*[self.info.variables[x].vr for x in names])
-        ptr = ctypes.cast(buffer.ctypes.data + 8 * offset, ctypes.POINTER(ctypes.c_double))
-        return vrs, ctypes.c_size_t(n), ptr
+    def bind(self, names: list[str], buffer: np.ndarray, offset: int):
+        """Pre-built binding for a batched get/set of ``names`` into ``buffer[offset:offset+len(names)]``
+        (a float64 array that must outlive the binding): (vr array, count, value pointer) when all are
+        Real, else a :class:`MixedBinding` in the first place; :meth:`raw` takes either."""
+        types = {self.info.variables[x].type for x in names}
+        if types <= {"Real"}:
+            n = len(names)
+            vrs = (ctypes.c_uint * n)(*[self.info.variables[x].vr for x in names])
+            ptr = ctypes.cast(buffer.ctypes.data + 8 * offset, ctypes.POINTER(ctypes.c_double))
+            return vrs, ctypes.c_size_t(n), ptr
+        return MixedBinding(self, names, buffer, offset), len(names), None
 
     def raw(self):
-        """(component, setReal, getReal, doStep) for the master's hot loop."""
-        return self._comp, self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+        """(component, set, get, doStep) for the master's hot loop: the FMU's own fmi2SetReal and
+        fmi2GetReal when every connectable variable is Real, else functions that also take a
+        :class:`MixedBinding`."""
+        f_set, f_get = self._fn["fmi2SetReal"], self._fn["fmi2GetReal"]
+        if any(v.type != "Real" and v.type != "String" and v.causality in ("input", "output")
+               for v in self.info.variables.values()):
+            real_set, real_get = f_set, f_get
+
+            def f_set(comp, a, n, p):
+                return a.set() if type(a) is MixedBinding else real_set(comp, a, n, p)
+
+            def f_get(comp, a, n, p):
+                return a.get() if type(a) is MixedBinding else real_get(comp, a, n, p)
+        return self._comp, f_set, f_get, self._fn["fmi2DoStep"]
 
     # -- state -----------------------------------------------------------------
     def get_state(self) -> ctypes.c_void_p:
@@ -229,3 +265,46 @@ class FmuInstance:
 
     def free_state(self, state: ctypes.c_void_p) -> None:
         self._fn["fmi2FreeFMUstate"](self._comp, ctypes.byref(state))
+
+
+class MixedBinding:
+    """A batched get/set of variables of several types (Real, Integer, Enumeration, Boolean) between
+    an FMU and a float64 buffer: one FMI call per type, values converted (Boolean: 0.0 / 1.0)."""
+
+    _CALLS = {"Real": ("fmi2SetReal", "fmi2GetReal", ctypes.c_double),
+              "Integer": ("fmi2SetInteger", "fmi2GetInteger", ctypes.c_int),
+              "Enumeration": ("fmi2SetInteger", "fmi2GetInteger", ctypes.c_int),
+              "Boolean": ("fmi2SetBoolean", "fmi2GetBoolean", ctypes.c_int)}
+
+    def __init__(self, fmu: FmuInstance, names: list[str], buffer: np.ndarray, offset: int):
+        self.view = buffer[offset:offset + len(names)]
+        self.comp = fmu._comp
+        groups: dict[str, list[int]] = {}
+        for k, x in enumerate(names):
+            t = fmu.info.variables[x].type
+            if t == "String":
+                raise CosimError(f"{fmu.name}.{x}: String variables can be parameters, not connected signals")
+            groups.setdefault("Integer" if t == "Enumeration" else t, []).append(k)
+        self.groups = []
+        for t, idx in groups.items():
+            f_set, f_get, ctype = self._CALLS[t]
+            n = len(idx)
+            vrs = (ctypes.c_uint * n)(*[fmu.info.variables[names[k]].vr for k in idx])
+            values = (ctype * n)()
+            self.groups.append((t == "Boolean", t == "Real", np.array(idx, dtype=int), vrs, ctypes.c_size_t(n),
+                                values, np.ctypeslib.as_array(values), fmu._fn[f_set], fmu._fn[f_get]))
+
+    def set(self) -> int:
+        status = 0
+        for boolean, real, idx, vrs, n, values, arr, f_set, _ in self.groups:
+            v = self.view[idx]
+            arr[:] = (v != 0.0) if boolean else (v if real else np.rint(v))
+            status = max(status, f_set(self.comp, vrs, n, values))
+        return status
+
+    def get(self) -> int:
+        status = 0
+        for _, _, idx, vrs, n, values, arr, _, f_get in self.groups:
+            status = max(status, f_get(self.comp, vrs, n, values))
+            self.view[idx] = arr
+        return status

@@ -13,7 +13,9 @@ at the communication points are therefore solved, not lagged.
 
 A step that does not converge in ``max_iterations`` is split into halves
 down to ``min_step_size`` when the orchestration gives one, else the run stops
-with the input that did not converge.
+with the input that did not converge.  An FMU that cannot change its step size
+(canHandleVariableCommunicationStepSize = false) is never split: the run stops
+and names it.
 """
 from __future__ import annotations
 
@@ -124,6 +126,13 @@ class ImplicitMaster(Master):
             self._last_res = res
             return its
         if self.min_step is not None and h / 2 >= float(self.min_step) * (1 - 1e-12):
+            fixed = [n for n, info in self.orch.fmus.items() if not info.can_vary_step]
+            if fixed:
+                raise SimulationStopped(
+                    f"implicit step at t = {t:.6g} s (h = {h:g} s) did not converge in {self.max_iter} "
+                    f"iterations and would be split, but {', '.join(map(repr, fixed))} cannot change "
+                    f"its communication step size (canHandleVariableCommunicationStepSize is false); "
+                    f"use a smaller step_size, raise algorithm.max_iterations or relax algorithm.tolerance")
             total = its
             total += self._advance(t, h / 2, u_n, 0.5 * (u_n[self.iface] + x0), track_at, depth + 1)
             u_mid = self.buf[self.in_slots].copy()

@@ -59,6 +59,7 @@ class RunStats:
         return 1e6 * self.wall_time / max(self.steps, 1)
 
 
+SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
 
 
@@ -94,7 +95,9 @@ class Master:
     # -- set-up -------------------------------------------------------------------
     def _plan(self) -> None:
         orch = self.orch
-        real = {i: {n: v for n, v in orch.fmus[i].variables.items() if v.type == "Real"} for i in self.names}
+        # every connectable variable: Real, and Integer / Enumeration / Boolean carried as float64
+        real = {i: {n: v for n, v in orch.fmus[i].variables.items() if v.type in SIGNAL_TYPES}
+                for i in self.names}
         inputs = {i: [n for n, v in real[i].items() if v.causality == "input"] for i in self.names}
         outputs = {i: [n for n, v in real[i].items() if v.causality == "output"] for i in self.names}
         depends = {i: {o: [d for d in (real[i][o].depends_on or []) if d in inputs[i]] for o in outputs[i]}
@@ -104,8 +107,8 @@ class Master:
             for s in [c.target, *c.sources]:
                 i, var = s.split(".", 1)
                 if var not in real[i]:
-                    raise CosimError(f"{orch.path}: {c.where}: {s!r} is not a Real variable; "
-                                     f"this master connects Real variables only")
+                    raise CosimError(f"{orch.path}: {c.where}: {s!r} is a String variable; String "
+                                     f"variables can be parameters, not connected signals")
         sched = _graph.build(self.names, inputs, outputs, depends, sources)
         if orch.order is not None:
             sched.gs_order = list(orch.order)
@@ -140,10 +143,11 @@ class Master:
         off += len(sched.torn)
         self.buf = buf = np.zeros(off)
         for i in self.names:
+            given = orch.parameters(i)  # an undriven input set in the orchestration keeps that value
             for n in in_order[i] + undriven[i]:
-                v = orch.fmus[i].variables[n]
-                if v.start is not None:
-                    buf[slot[f"{i}.{n}"]] = float(v.start)
+                value = given.get(n, orch.fmus[i].variables[n].start)
+                if value is not None:
+                    buf[slot[f"{i}.{n}"]] = float(value)  # Boolean: True -> 1.0
 
         # where each driven input's value comes from (first source; sums add the rest)
         src = {}
@@ -168,8 +172,8 @@ class Master:
             a, c = in_cur[op.instance], out_cur[op.instance]
             in_cur[op.instance] += len(ins)
             out_cur[op.instance] += len(op.get_outputs)
-            sb = fmu.bind_real(ins, buf, a) if ins else None
-            gb = fmu.bind_real(op.get_outputs, buf, c) if op.get_outputs else None
+            sb = fmu.bind(ins, buf, a) if ins else None
+            gb = fmu.bind(op.get_outputs, buf, c) if op.get_outputs else None
             self.eval_ops.append({"instance": op.instance, "comp": comp, "set": f_set, "get": f_get, "sb": sb,
                                   "gb": gb, "dst": list(range(a, a + len(ins))),
                                   "reads": set(range(c, c + len(op.get_outputs))), "outputs": op.get_outputs})
@@ -179,8 +183,10 @@ class Master:
 
         # stepping: every driven input, instance by instance
         self.in_slots = np.array([s for i in self.names for s in range(region[i][1], region[i][2])], dtype=int)
-        in_names = [n for i in self.names for n in in_order[i]]
-        self.theta = np.array([theta(n) for n in in_names])
+        in_full = [f"{i}.{n}" for i in self.names for n in in_order[i]]
+        self.held = {f for f in in_full if self._discrete(f, sources)}
+        # θ = 0: a discrete signal is held over the step by every master and extrapolation order
+        self.theta = np.array([0.0 if f in self.held else theta(f) for f in in_full])
         self.xin = np.zeros(len(self.in_slots))
         self.step_ops = {}
         pos = 0
@@ -189,7 +195,7 @@ class Master:
             comp, f_set, f_get, f_step = fmu.raw()
             n = len(in_order[i])
             self.step_ops[i] = {"comp": comp, "set": f_set, "step": f_step, "get": f_get,
-                                "sb": fmu.bind_real(in_order[i], self.xin, pos) if n else None, "pos": (pos, pos + n)}
+                                "sb": fmu.bind(in_order[i], self.xin, pos) if n else None, "pos": (pos, pos + n)}
             pos += n
         in_pos = {int(s): k for k, s in enumerate(self.in_slots)}
         self.track_pos = np.array([in_pos[slot[it.target]] for it in track_inputs], dtype=int)
@@ -209,7 +215,7 @@ class Master:
                         if j in stepped and var in sched.state_outputs[j]:
                             fresh.append((in_pos[slot[f"{i}.{n}"]], slot[srcs[0]], j))
                 ends[i] = [f for f in fresh if self.theta[f[0]] == 1.0]
-                mid = [f for f in fresh if self.theta[f[0]] != 1.0]
+                mid = [f for f in fresh if 0.0 < self.theta[f[0]] < 1.0]
                 self.step_ops[i]["fresh_mid"] = (np.array([f[0] for f in mid], int), np.array([f[1] for f in mid], int))
                 stepped.add(i)
             # one gather serves every later instance whose fresh sources have already stepped
@@ -228,7 +234,7 @@ class Master:
                 assert outs[:len(prelim)] == prelim  # the schedule puts state outputs first
                 self.step_ops[i]["prelim"] = None
                 if any(f"{i}.{o}" in consumed for o in prelim):
-                    self.step_ops[i]["prelim"] = self.inst[i].bind_real(prelim, buf, c0)
+                    self.step_ops[i]["prelim"] = self.inst[i].bind(prelim, buf, c0)
                     # state outputs read after the step need no second read at the point
                     first = next(k for k, e in enumerate(self.eval_ops) if e["instance"] == i)
                     e = self.eval_ops[first]
@@ -239,6 +245,20 @@ class Master:
         self.tear_src = np.array([src_list[0] for src_list in
                                   ([slot[s] for s in sources[t]] for t in sched.torn)], dtype=int)
         self.tear_sums = [(k, slot[s]) for k, t in enumerate(sched.torn) for s in sources[t][1:]]
+
+    def _discrete(self, full: str, sources: dict) -> bool:
+        """An input that is not Real, or is fed by a discrete or non-Real output: it changes only
+        at events, so extrapolating it would invent values between them."""
+        i, n = full.split(".", 1)
+        v = self.orch.fmus[i].variables[n]
+        if v.type != "Real" or v.variability == "discrete":
+            return True
+        for s in sources.get(full, []):
+            j, m = s.split(".", 1)
+            w = self.orch.fmus[j].variables[m]
+            if w.type != "Real" or w.variability == "discrete":
+                return True
+        return False
 
     def _compile(self, skip: set) -> list:
         """Evaluation as a list of (gather dst, gather src, sums, [(comp, set, sb, get, gb)…])."""
@@ -470,7 +490,7 @@ class Master:
             if d > c:
                 fmu = self.inst[i]
                 comp, f_set, _, _ = fmu.raw()
-                sb = fmu.bind_real(self.log_names[i][c - a:], buf, c)
+                sb = fmu.bind(self.log_names[i][c - a:], buf, c)
                 f_set(comp, sb[0], sb[1], sb[2])
         if track_values is not None:
             buf[self.slot_track0:self.slot_track0 + len(track_values)] = track_values
