@@ -21,6 +21,16 @@ def built_fmus():
     return fmubuild.build()
 
 
+@pytest.fixture(scope="session")
+def c_fmu_files(tmp_path_factory):
+    """FMUs from another tool: tests/c_fmu/elements.c compiled with gcc, once per session (tests/c_fmus.py)."""
+    import c_fmus
+
+    d = tmp_path_factory.mktemp("c_fmus")
+    return {"gain": c_fmus.build("gain", d), "lag": c_fmus.build("lag", d),
+            "lag_norollback": c_fmus.build("lag", d, rollback=False)}
+
+
 def cosim_cli(*args, cwd=None):
     """Run the real command line in a subprocess; returns CompletedProcess."""
     import subprocess

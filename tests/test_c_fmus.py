@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-import c_fmus
 from conftest import cosim_cli
 from cosim.errors import CosimError
 from cosim.log import read
@@ -20,14 +19,6 @@ from cosim.run import simulate
 
 U, K1, K2, T, M = 1.5, 2.0, 3.0, 0.05, 10.0
 A = U * K1 * K2
-
-
-@pytest.fixture(scope="session")
-def c_fmu_files(tmp_path_factory):
-    """The C FMUs, compiled once per test session."""
-    d = tmp_path_factory.mktemp("c_fmus")
-    return {"gain": c_fmus.build("gain", d), "lag": c_fmus.build("lag", d),
-            "lag_norollback": c_fmus.build("lag", d, rollback=False)}
 
 
 def orchestration(tmp_path, files, algorithm, lag="lag", **alg):

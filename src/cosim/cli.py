@@ -36,6 +36,16 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_export_ssp(args) -> int:
+    from cosim import ssp
+
+    out = ssp.export(args.orchestration, args.output, sets=args.set or [], stop_time=args.stop_time,
+                     step_size=args.step_size, algorithm=args.algorithm, extrapolation=args.extrapolation,
+                     sources=args.source or [])
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_track(args) -> int:
     from cosim import track
 
@@ -130,8 +140,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--force", action="store_true", help="rebuild even when the cache is current")
     b.set_defaults(func=_cmd_build)
 
-    r = sub.add_parser("run", help="run an orchestration JSON and log every signal to MCAP")
-    r.add_argument("orchestration")
+    r = sub.add_parser("run", help="run an orchestration JSON (or an SSP archive) and log every signal to MCAP")
+    r.add_argument("orchestration", help="orchestration JSON or .ssp file")
     r.add_argument("-o", "--output", help="MCAP log file (default out/<name>.mcap)")
     r.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
     r.add_argument("--source", action="append", metavar="NAME=VALUE",
@@ -144,6 +154,17 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="machine-readable run statistics")
     r.add_argument("-q", "--quiet", action="store_true")
     r.set_defaults(func=_cmd_run)
+
+    x = sub.add_parser("export-ssp", help="write an orchestration as an SSP 1.0 archive (SSD, SSV, the FMUs)")
+    x.add_argument("orchestration")
+    x.add_argument("-o", "--output", required=True, help="SSP file to write")
+    x.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
+    x.add_argument("--source", action="append", metavar="NAME=VALUE", help="set a time source's value")
+    x.add_argument("--stop-time", type=float)
+    x.add_argument("--step-size", type=float)
+    x.add_argument("--algorithm", help="jacobi | gauss-seidel | implicit")
+    x.add_argument("--extrapolation", type=int, help="input extrapolation order 0, 1 or 2")
+    x.set_defaults(func=_cmd_export_ssp)
 
     t = sub.add_parser("track", help="write a track CSV: step, bump, sine or ISO 8608 random road")
     t.add_argument("kind", choices=["step", "bump", "sine", "iso8608"])

@@ -116,15 +116,18 @@ def parse_value(text: str):
 
 
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
-         algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = ()) -> Orchestration:
-    """Read, override and validate an orchestration; resolve its FMUs and connections."""
+         algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = (),
+         raw: dict | None = None) -> Orchestration:
+    """Read, override and validate an orchestration; resolve its FMUs and connections.
+    ``raw``: the orchestration as a dict already read from ``path`` (e.g. an SSP archive's)."""
     path = Path(path)
-    if not path.exists():
-        raise CosimError(f"orchestration file {path} does not exist")
-    try:
-        raw = json.loads(path.read_text())
-    except json.JSONDecodeError as e:
-        raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    if raw is None:
+        if not path.exists():
+            raise CosimError(f"orchestration file {path} does not exist")
+        try:
+            raw = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     raw = copy.deepcopy(raw)
     errors = sorted(jsonschema.Draft202012Validator(_schema()).iter_errors(raw),
                     key=lambda e: (len(list(e.absolute_path)), str(list(e.absolute_path))))

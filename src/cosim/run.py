@@ -56,7 +56,12 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
     stops early (non-finite signal, FMU failure) the log is closed and readable and the
     :class:`SimulationStopped` error is raised after it.
     """
-    orch = orchestration if isinstance(orchestration, _orch.Orchestration) else _orch.load(
+    loader = _orch.load
+    if not isinstance(orchestration, _orch.Orchestration) and str(orchestration).endswith(".ssp"):
+        from cosim import ssp
+
+        loader = ssp.load  # an SSP archive runs like the orchestration it holds
+    orch = orchestration if isinstance(orchestration, _orch.Orchestration) else loader(
         orchestration, sets=sets, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
         extrapolation=extrapolation, sources=sources)
     source = None
