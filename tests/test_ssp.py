@@ -134,6 +134,18 @@ def test_bad_ssp_archives_get_one_line(tmp_path, built_fmus):
     r = cosim_cli("run", evil, "-o", tmp_path / "e.mcap")
     assert r.returncode == 2 and "outside the extraction folder" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+    # a foreign SSP: the system inputs drive the tyre but no cosim annotation says what they are
+    from lxml import etree
+
+    root = etree.fromstring(members["SystemStructure.ssd"])
+    root.remove(root.find("ssd:Annotations", ssp.NS))
+    foreign = tmp_path / "foreign.ssp"
+    with zipfile.ZipFile(foreign, "w") as z:
+        for n, data in members.items():
+            z.writestr(n, etree.tostring(root) if n == "SystemStructure.ssd" else data)
+    with pytest.raises(CosimError, match=r"system input 'track.tyre.road.z.x' drives tyre.road.z.x, but no "
+                                         r"org.cosim.run annotation"):
+        ssp.load(foreign)
     # not a zip at all
     junk = tmp_path / "junk.ssp"
     junk.write_text("hello")

@@ -301,6 +301,10 @@ def to_raw(path) -> tuple[dict, Path]:
                 if c.get("startConnector") not in system_inputs:
                     raise CosimError(f"{ssd}: Connection {k + 1}: startConnector {c.get('startConnector')!r} "
                                      f"is not a connector of the system")
+                if "track" not in run and "sources" not in run:
+                    raise CosimError(f"{ssd}: Connection {k + 1}: system input {c.get('startConnector')!r} "
+                                     f"drives {b}.{c.get('endConnector')}, but no {ANNOTATION} annotation "
+                                     f"says what it is; connect the input inside the system instead")
                 continue
             if b is None:
                 continue  # to a system output: nothing to drive
