@@ -16,10 +16,11 @@ Each communication step has two phases.
    t_n, t_{n-1}, t_{n-2}.  Gauss-Seidel steps instances in dependency order and
    gives later ones the fresh state outputs (x, v of a body) of earlier ones;
    Jacobi steps all on predicted inputs.  Track inputs are known functions of
-   time and are given exactly.
+   time and are given exactly.  Discrete signals (Integer, Enumeration,
+   Boolean, or fed by a discrete output) are held over the step (θ = 0).
 
 The hot loop works on one float64 buffer holding every instance's outputs
-then inputs, read and written by the FMUs' own ctypes functions with arrays
+then inputs (non-Real values converted by :class:`cosim.fmu.MixedBinding`), read and written by the FMUs' own ctypes functions with arrays
 built once.
 """
 from __future__ import annotations
