@@ -305,7 +305,12 @@ class LinearRailVehicle:
         x0 = np.zeros(A.shape[0])
         for key, v in q0.items():
             x0[self.index[key]] = v
-        return _free_response(A, x0, t)[:, : len(self.mass)]
+        Phi = expm(A * (t[1] - t[0]))  # uniform grid
+        X = np.empty((len(t), len(x0)))
+        X[0] = x0
+        for n in range(1, len(t)):
+            X[n] = Phi @ X[n - 1]
+        return X[:, : len(self.mass)]
 
 
 def rail_vehicle_from_orchestration(orch: dict) -> LinearRailVehicle:

@@ -47,6 +47,31 @@ def _era(Y: np.ndarray, dt: float, rows: int, tol: float):
     return np.log(z.astype(complex)) / dt
 
 
+def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None = None,
+          skip: float = 0.25) -> np.ndarray:
+    """Oscillatory poles σ + jω [1/s] of a free response, growing or decaying.
+
+    ``signals`` (N, p) on the uniform grid ``t`` [s], each scaled to unit peak; the first
+    ``skip`` fraction of the record is dropped.  Eigensystem realisation with two Hankel
+    sizes; a pole is kept when both agree on it within 1 % and its frequency lies in
+    [f_min, f_max] Hz (default f_max: 0.3 × the sample rate).  Sorted by decreasing σ.
+    """
+    t = np.asarray(t, dtype=float)
+    Y = np.asarray(signals, dtype=float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    keep = t >= t[0] + skip * (t[-1] - t[0])
+    t, Y = t[keep], Y[keep]
+    Y = Y / np.maximum(np.abs(Y).max(axis=0), 1e-300)
+    dt = float(np.median(np.diff(t)))
+    f_max = 0.3 / dt if f_max is None else f_max
+    a = _era(Y, dt, len(Y) // 3, tol)
+    b = _era(Y, dt, len(Y) // 4, tol)
+    good = [s for s in a if s.imag > 0 and f_min <= s.imag / (2 * np.pi) <= f_max
+            and np.any(np.abs(b - s) < 0.01 * abs(s))]
+    return np.array(sorted(good, key=lambda s: -s.real), dtype=complex)
+
+
 def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int = 600):
     """Modal frequencies [Hz] and damping ratios from a free or step response.
 

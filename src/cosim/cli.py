@@ -123,7 +123,7 @@ def _cmd_critical_speed(args) -> int:
 
     res = cs.search(args.orchestration, args.min, args.max, points=args.points, tolerance=args.tolerance,
                     workers=args.workers or cs.default_workers(), sets=args.set or [], disturbance=args.disturb,
-                    signal=args.signal, stop_time=args.stop_time, step_size=args.step_size, progress=progress)
+                    signals=args.signal, stop_time=args.stop_time, step_size=args.step_size, progress=progress)
     print(json.dumps(res.to_dict(), indent=2) if args.json else cs.format_result(res))
     return 0
 
@@ -277,7 +277,8 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE")
     q.add_argument("--disturb", metavar="INSTANCE.PARAM=VALUE", help="initial disturbance (default: first "
                    "wheelset y0=0.003)")
-    q.add_argument("--signal", help="signal whose decay is fitted (default: the disturbed wheelset's cog.y.x)")
+    q.add_argument("--signal", action="append", help="signal whose oscillation is analysed (repeatable; "
+                   "default: every wheelset's cog.y.x and cog.yaw.x)")
     q.add_argument("--stop-time", type=float, help="length of each trial [s]")
     q.add_argument("--step-size", type=float)
     q.add_argument("--json", action="store_true")

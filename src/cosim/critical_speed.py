@@ -2,10 +2,14 @@
 
 The critical speed V_cr is the lowest speed at which the hunting motion stops
 decaying.  Each trial runs the orchestration at one forward speed (the track's
-``speed``) with an initial lateral displacement of one wheelset, and fits the
-decay rate σ [1/s] of the watched signal: the slope of log RMS over windows of
-two oscillation periods in the second half of the run (σ < 0 decays, σ > 0
-grows).  A coarse grid of speeds brackets the first sign change of σ; the
+``speed``) with an initial lateral displacement of one wheelset, and takes the
+decay rate σ [1/s] of the least damped oscillation seen in the watched signals
+(by default every wheelset's lateral displacement and yaw): the largest real
+part of the poles that eigensystem realisation finds in the free response
+(``cosim.analysis.poles``; σ < 0 decays, σ > 0 grows).  A single fitted
+exponential would not do near V_cr: the growing hunting mode of one bogie sits
+beside a decaying one of nearly the same frequency and hides its growth for
+seconds.  A coarse grid of speeds brackets the first sign change of σ; the
 bracket is then narrowed by regula falsi on σ(V), several speeds per round, in
 parallel worker processes (pythonfmu FMUs share an interpreter, so trials run
 in separate processes).  V_cr is where the linear interpolation of σ between the
@@ -23,6 +27,8 @@ import numpy as np
 
 from cosim.errors import CosimError, SimulationStopped
 
+SAMPLE_TIME = 0.005  # [s] the trials' logs are decimated to about this (200 Hz)
+
 
 @dataclass
 class Trial:
@@ -35,7 +41,7 @@ class Trial:
 @dataclass
 class CriticalSpeed:
     orchestration: str
-    signal: str
+    signals: list
     disturbance: str
     v_cr: float | None  # [m/s]; None when not bracketed
     status: str  # "found" | "stable" (above the range) | "unstable" (below the range)
@@ -81,16 +87,28 @@ def decay_rate(t: np.ndarray, y: np.ndarray, start_fraction: float = 0.5) -> tup
     return sigma, freq, float(np.max(np.abs(y)))
 
 
+def growth_rate(t, Y) -> tuple[float, float]:
+    """(σ [1/s], frequency [Hz]) of the least damped oscillation in the free responses Y (N, p)."""
+    from cosim.analysis import poles
+
+    p = poles(t, Y)
+    if len(p):
+        return float(p[0].real), float(p[0].imag / (2 * np.pi))
+    sigma, freq, _ = decay_rate(t, np.asarray(Y)[:, 0])  # no oscillation resolved: envelope fit
+    return sigma, freq
+
+
 def _trial(job) -> dict:
     """One run at one speed (in a worker process); returns a Trial as a dict or an error."""
-    path, speed, sets, signal, stop_time, step_size = job
+    path, speed, sets, signals, stop_time, step_size = job
     from cosim import orchestration as _orch
     from cosim.log import read
     from cosim.run import simulate
 
     try:
         orch = _orch.load(path, sets=sets, speed=speed, stop_time=stop_time, step_size=step_size)
-        orch.log_patterns = [signal]
+        orch.log_patterns = list(signals)
+        orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size)))
         with tempfile.TemporaryDirectory(prefix="cosim_vcr_") as tmp:
             out = Path(tmp) / "trial.mcap"
             try:
@@ -98,14 +116,13 @@ def _trial(job) -> dict:
             except SimulationStopped:  # a run-away (NaN/Inf) is growth: read what was logged
                 if not out.exists():
                     raise
-            data = read(out, signals=[signal])
-            if signal not in data:
-                raise CosimError(f"signal {signal!r} is not an output of the orchestration")
-            y = data[signal]
-            ok = np.isfinite(y)
-            sigma, freq, amp = decay_rate(data.time[ok], y[ok])
+            data = read(out, signals=list(signals))
+            Y = np.column_stack([data[s] for s in signals])
+            ok = np.all(np.isfinite(Y), axis=1)
+            sigma, freq = growth_rate(data.time[ok], Y[ok])
             if not ok.all():
                 sigma = max(sigma, 1.0)
+            amp = float(np.max(np.abs(Y[ok]))) if ok.any() else float("inf")
         return {"speed": speed, "sigma": sigma, "frequency": freq, "amplitude": amp}
     except CosimError as e:
         return {"speed": speed, "error": str(e)}
@@ -123,7 +140,7 @@ def _default_disturbance(orch) -> str:
 
 
 def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float = 0.005, workers: int = 2,
-           sets=(), disturbance: str | None = None, signal: str | None = None, stop_time: float | None = None,
+           sets=(), disturbance: str | None = None, signals=None, stop_time: float | None = None,
            step_size: float | None = None, max_rounds: int = 12, progress=None) -> CriticalSpeed:
     """Find the critical speed of orchestration ``path`` in [v_min, v_max] m/s."""
     from cosim import orchestration as _orch
@@ -132,18 +149,20 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
         raise CosimError(f"critical speed: expected 0 < --min < --max, got {v_min} and {v_max} m/s")
     orch = _orch.load(path, sets=list(sets), speed=v_min)  # validates everything once, builds FMUs
     disturbance = disturbance or _default_disturbance(orch)
-    if signal is None:
-        inst = disturbance.split(".", 1)[0]
-        signal = f"{inst}.cog.y.x"
-    inst, var = signal.split(".", 1) if "." in signal else (signal, "")
-    if inst not in orch.fmus or var not in orch.fmus[inst].variables:
-        raise CosimError(f"critical speed: --signal {signal!r} is not a variable of the orchestration")
+    if not signals:
+        signals = [f"{n}.cog.{c}.x" for n, spec in orch.instances.items() if spec["fmu"] == "wheelset"
+                   for c in ("y", "yaw")]
+    for signal in signals:
+        inst, var = signal.split(".", 1) if "." in signal else (signal, "")
+        if inst not in orch.fmus or var not in orch.fmus[inst].variables or \
+                orch.fmus[inst].variables[var].causality != "output":
+            raise CosimError(f"critical speed: --signal {signal!r} is not an output of the orchestration")
     all_sets = [*sets, disturbance]
     trials: list[Trial] = []
     pool = _pool(workers)
 
     def run(speeds):
-        jobs = [(str(path), float(v), all_sets, signal, stop_time, step_size) for v in speeds]
+        jobs = [(str(path), float(v), all_sets, list(signals), stop_time, step_size) for v in speeds]
         results = pool.map(_trial, jobs) if pool else [_trial(j) for j in jobs]
         for r in results:
             if "error" in r:
@@ -156,7 +175,7 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
     try:
         grid = np.linspace(v_min, v_max, max(points, 2))
         first = run(grid)
-        res = CriticalSpeed(str(path), signal, disturbance, None, "stable", trials=trials)
+        res = CriticalSpeed(str(path), list(signals), disturbance, None, "stable", trials=trials)
         if first[0].sigma >= 0.0:
             res.status, res.sigma_above = "unstable", first[0].sigma
             return res
@@ -194,7 +213,7 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
 
 
 def format_result(r: CriticalSpeed) -> str:
-    lines = [f"{r.orchestration}: disturbance {r.disturbance}, watching {r.signal}"]
+    lines = [f"{r.orchestration}: disturbance {r.disturbance}, watching {', '.join(r.signals)}"]
     for tr in sorted(r.trials, key=lambda x: x.speed):
         lines.append(f"  V {tr.speed:9.3f} m/s ({tr.speed * 3.6:8.2f} km/h)  decay rate {tr.sigma:+9.4f} 1/s  "
                      f"{tr.frequency:6.3f} Hz")

@@ -1,0 +1,137 @@
+"""Rail vehicles: wheelset and contact FMUs, critical speed, the 002 car and trains, rail tracks.
+
+References: the Klingel formula; eigenvalues of the two-DOF wheelset and of a monolithic
+linear model of the car (tests/reference.py, written from the equations, not from the FMUs).
+"""
+import json
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import reference as ref
+from conftest import ORCH, cosim_cli
+from cosim import critical_speed, rail_track, vehicles
+from cosim.log import read
+from cosim.run import simulate
+
+
+def _write(tmp_path, orch, name="o.json"):
+    p = tmp_path / name
+    p.write_text(json.dumps(orch))
+    return p
+
+
+def test_free_wheelset_oscillates_with_the_klingel_wavelength(built_fmus, tmp_path):
+    """A wheelset on its contact, no suspension, at 10 m/s: kinematic oscillation."""
+    orch = vehicles.restrained_wheelset(speed=10.0, kx=0.0, ky=0.0)
+    orch["stop_time"], orch["step_size"] = 7.0, 5e-4
+    res = simulate(_write(tmp_path, orch), output=tmp_path / "k.mcap", sets=["wheelset.y0=0.002"])
+    log = read(res.log_path)
+    t, y = log.time, log["wheelset.cog.y.x"]
+    i = np.nonzero(np.signbit(y[1:]) != np.signbit(y[:-1]))[0]
+    tc = t[i] - y[i] * (t[i + 1] - t[i]) / (y[i + 1] - y[i])  # interpolated zero crossings
+    assert len(tc) >= 4
+    wavelength = 10.0 * 2.0 * np.mean(np.diff(tc))
+    p = orch["instances"]["contact"]["parameters"]
+    klingel = 2 * np.pi * np.sqrt(p["r0"] * p["a"] / p["lambda"])
+    assert wavelength == pytest.approx(klingel, rel=0.02)
+
+
+@pytest.mark.parametrize("kx,ky,c", [(4e5, 2e5, 0.0), (2e5, 1e5, 0.0), (1e6, 5e5, 2e3)])
+def test_restrained_wheelset_critical_speed_matches_eigenvalues(built_fmus, tmp_path, kx, ky, c):
+    orch = vehicles.restrained_wheelset(kx=kx, ky=ky, cx=c, cy=c)
+    path = _write(tmp_path, orch)
+    w, k = orch["instances"]["wheelset"]["parameters"], orch["instances"]["contact"]["parameters"]
+    A = lambda V: ref.wheelset_hunting_matrix(V, w["m"], w["Izz"], k["f11"], k["f33"], k["lambda"],  # noqa: E731
+                                              k["r0"], k["a"], w["b1"], kx, ky, c, c)
+    v_eig = ref.eigen_critical_speed(A, 5.0, 400.0)
+    res = critical_speed.search(path, 0.5 * v_eig, 1.6 * v_eig, points=4, tolerance=0.004, workers=2)
+    assert res.status == "found"
+    assert res.v_cr == pytest.approx(v_eig, rel=0.02)
+    assert res.sigma_below < 0.0 < res.sigma_above
+
+
+@pytest.mark.parametrize("cars,stop", [(1, 1.0), (2, 0.5)])
+def test_002_car_and_train_match_the_monolithic_linear_model(built_fmus, tmp_path, cars, stop):
+    """The co-simulated 31-DOF car (and two coupled cars) against the same equations assembled in
+    one state matrix: free response to a lateral displacement of the leading wheelset."""
+    orch = vehicles.train_002(cars=cars, layout="S1", speed=80.0, stop_time=stop, step_size=2.5e-4)
+    orch["log"] = {"signals": ["*.cog.*"]}
+    p = "c01_" if cars > 1 else ""
+    res = simulate(_write(tmp_path, orch), output=tmp_path / "car.mcap", sets=[f"{p}ws1.y0=0.003"])
+    log = read(res.log_path)
+    veh = ref.rail_vehicle_from_orchestration(orch)
+    assert len(veh.mass) == 31 * cars
+    q = veh.response(80.0, {(f"{p}ws1", "y"): 0.003}, log.time)
+    checks = [(f"{p}ws1", "y"), (f"{p}ws2", "yaw"), (f"{p}ws4", "y"), (f"{p}bogie1", "yaw"), (f"{p}body", "y"),
+              (f"{p}body", "roll"), (f"{p}bogie2", "y")]
+    if cars > 1:
+        checks += [("c02_body", "y"), ("c02_body", "yaw")]
+    for body, coord in checks:
+        got = log[f"{body}.cog.{coord}.x"]
+        want = q[:, veh.index[(body, coord)]]
+        scale = np.max(np.abs(want))
+        assert scale > 0.0
+        assert np.max(np.abs(got - want)) < 0.03 * scale, f"{body}.{coord}"
+
+
+def test_rail_spectra_have_the_published_variance():
+    """The synthesised profile's variance equals the PSD integrated over its wavelength band."""
+    band = (3.0, 120.0)
+    w_lo, w_hi = 2 * np.pi / band[1], 2 * np.pi / band[0]
+    fra = rail_track.irregular("fra", "6", length=5000.0, ds=0.25, wavelengths=band, seed=3)
+    want = quad(lambda w: 1e-4 * 0.25 * 0.0339 * 0.8245 ** 2 / (w ** 2 * (w ** 2 + 0.8245 ** 2)), w_lo, w_hi,
+                limit=200)[0]
+    assert np.var(fra.columns["z"]) == pytest.approx(want, rel=0.03)
+    ger = rail_track.irregular("german", "high", length=5000.0, ds=0.25, wavelengths=band, seed=4)
+    want = quad(lambda w: 6.125e-7 * 0.8246 ** 2 / ((w ** 2 + 0.0206 ** 2) * (w ** 2 + 0.8246 ** 2)), w_lo, w_hi,
+                limit=200)[0]
+    assert np.var(ger.columns["y"]) == pytest.approx(want, rel=0.03)
+
+
+def test_curve_transition_and_kink_geometry(tmp_path):
+    cv = rail_track.curve_transition(radius=200.0, cant=0.1, transition=40.0, lead=100.0, curve=50.0)
+    k, c = cv.sample("curvature", np.array([50.0, 120.0, 160.0]))[0], cv.sample("cant", np.array([120.0]))[0]
+    assert k == pytest.approx([0.0, -0.5 / 200.0, -1 / 200.0])
+    assert c[0] == pytest.approx(-0.05)
+    kink = rail_track.lateral_kink(radius=600.0, cant=0.128, amplitude=0.0117, span=6.0, at=200.0)
+    y, slope = kink.sample("y", np.array([201.0, 203.0, 205.0]))
+    assert abs(y[1]) == pytest.approx(0.0117)
+    assert abs(slope[0]) == pytest.approx(0.0039, rel=1e-6)  # GM/TT0088 gradient
+    out = tmp_path / "kink.csv"
+    r = cosim_cli("track", "kink", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "curvature [1/m]" in out.read_text()
+
+
+BAD_TRACKS = {
+    "decreasing": ("distance [m],y [m],z [m]\n0,0,0\n5,0,0\n4,0,0\n", "row 5, column 'distance [m]'"),
+    "missing value": ("distance [m],y [m],z [m]\n0,0,0\n5,0\n", "row 4: expected 3 values"),
+    "nan": ("distance [m],y [m],z [m]\n0,0,0\n5,nan,0\n", "row 4, column 'y [m]'"),
+    "unit": ("distance [m],y [furlong],z [m]\n0,0,0\n5,0,0\n", "column 'y [furlong]': unknown unit"),
+    "text": ("distance [m],y [m],z [m]\n0,0,0\n5,abc,0\n", "row 4, column 'y [m]': expected a number"),
+    "no column": ("distance [m],z [m]\n0,0\n500,0\n", "has no column 'y'"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_TRACKS))
+def test_bad_rail_track_files_get_one_line(built_fmus, tmp_path, case):
+    text, expected = BAD_TRACKS[case]
+    (tmp_path / "t.csv").write_text("# cosim track v1\n" + text)
+    orch = vehicles.restrained_wheelset(speed=10.0)
+    orch["track"]["file"] = "t.csv"
+    orch["stop_time"] = 0.1
+    r = cosim_cli("run", _write(tmp_path, orch), "-o", tmp_path / "x.mcap")
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert "t.csv" in lines[0] and expected in lines[0], lines[0]
+
+
+def test_shipped_rail_orchestrations_load():
+    from cosim import orchestration
+
+    for name in ("restrained_wheelset.json", "car_002_S1.json"):
+        orch = orchestration.load(ORCH / name)
+        assert orch.description
