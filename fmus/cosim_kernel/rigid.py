@@ -87,15 +87,15 @@ class RigidBodySlave(PortSlave):
             self.output(f"cog.{dof}.x", lambda k=k: self.q[k], (), f"{dof}", unit)
             self.output(f"cog.{dof}.v", lambda k=k: self.qd[k], (), f"{dof} rate", unit + "/s")
             self.output(f"cog.{dof}.a", lambda k=k: self.qdd()[k], deps, f"{dof} acceleration", unit + "/s2")
-        self._rows = {}
-        for port, (expr, text) in self.PORTS.items():
+        for k, (port, (expr, text)) in enumerate(self.PORTS.items()):
             for i, ax in enumerate(AXES):
-                key = (port, i)
-                self.output(f"{port}.{ax}.x", lambda key=key: self._rows[key] @ self.q, (), f"{text}: {ax}", "m")
-                self.output(f"{port}.{ax}.v", lambda key=key: self._rows[key] @ self.qd, (), f"{text}: {ax} rate",
-                            "m/s")
-                self.output(f"{port}.{ax}.a", lambda key=key: self._rows[key] @ self.qdd(), deps,
+                r = 3 * k + i  # row of the stacked port Jacobian
+                self.output(f"{port}.{ax}.x", lambda r=r: self.port_motion(0)[r], (), f"{text}: {ax}", "m")
+                self.output(f"{port}.{ax}.v", lambda r=r: self.port_motion(1)[r], (), f"{text}: {ax} rate", "m/s")
+                self.output(f"{port}.{ax}.a", lambda r=r: self.port_motion(2)[r], deps,
                             f"{text}: {ax} acceleration", "m/s2")
+        self._port_forces = [f"{port}.{ax}.F" for port in self.PORTS for ax in AXES]
+        self._cog_forces = [f"cog.{d}.F" for d in self.DOF]
         self.initialise()
 
     # -- geometry ------------------------------------------------------------
@@ -114,12 +114,9 @@ class RigidBodySlave(PortSlave):
 
     def initialise(self):
         cols = [DOFS.index(d) for d in self.DOF]
-        self._J = {}
-        for port in self.PORTS:
-            J = jacobian(self.port_position(port))[:, cols]
-            self._J[port] = J
-            for i in range(3):
-                self._rows[(port, i)] = J[i].copy()
+        blocks = [jacobian(self.port_position(port))[:, cols] for port in self.PORTS]
+        self._J = np.vstack(blocks) if blocks else np.zeros((0, len(cols)))  # (3·ports, dofs)
+        self._JT = self._J.T.copy()
         masses = []
         for dof in self.DOF:
             name = self.INERTIA[dof][0]
@@ -130,18 +127,33 @@ class RigidBodySlave(PortSlave):
         self.M = np.array(masses)
         self.q = np.array([float(self.p[f"{d}0"]) for d in self.DOF])
         self.qd = np.array([float(self.p[f"{d}_v0"]) for d in self.DOF])
+        self._invalidate()
+
+    def _invalidate(self, kinematics: bool = True) -> None:
         self._qdd = None
+        if kinematics:
+            self._motion = [None, None, None]
+        else:
+            self._motion[2] = None
+
+    def port_motion(self, order: int) -> np.ndarray:
+        """Displacements (0), velocities (1) or accelerations (2) of every port axis, stacked."""
+        m = self._motion[order]
+        if m is None:
+            m = self._J @ (self.q if order == 0 else self.qd if order == 1 else self.qdd())
+            self._motion[order] = m
+        return m
 
     # -- dynamics ------------------------------------------------------------
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
-        self._qdd = None
+        self._invalidate(kinematics=False)
 
     def generalised_force(self) -> np.ndarray:
         u = self.u
-        Q = np.array([u[f"cog.{d}.F"] for d in self.DOF])
-        for port, J in self._J.items():
-            Q += J.T @ np.array([u[f"{port}.x.F"], u[f"{port}.y.F"], u[f"{port}.z.F"]])
+        Q = np.array([u[n] for n in self._cog_forces])
+        if len(self._port_forces):
+            Q += self._JT @ np.array([u[n] for n in self._port_forces])
         if self.p["ay_frame_on"] and "y" in self.DOF:
             Q[self.DOF.index("y")] -= self.M[self.DOF.index("y")] * u["ay_frame"]
         return Q
@@ -156,7 +168,7 @@ class RigidBodySlave(PortSlave):
         h = step_size
         self.q = self.q + h * self.qd + 0.5 * h * h * a
         self.qd = self.qd + h * a
-        self._qdd = None
+        self._invalidate()
         self.time = current_time + step_size
         return True
 
@@ -166,4 +178,4 @@ class RigidBodySlave(PortSlave):
     def restore_internal_state(self, s):
         self.q = np.array(s["q"], dtype=float)
         self.qd = np.array(s["qd"], dtype=float)
-        self._qdd = None
+        self._invalidate()

@@ -32,7 +32,8 @@ from cosim.errors import CosimError
 BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
             "mechatronic": "cosim_mechatronic", "rig": "cosim_rig",
             "carbody": "cosim_carbody", "bogie": "cosim_bogie", "wheelset": "cosim_wheelset",
-            "rail_contact": "cosim_rail_contact", "suspension": "cosim_suspension"}
+            "rail_contact": "cosim_rail_contact", "suspension": "cosim_suspension",
+            "suspension_inerter": "cosim_suspension_inerter"}
 BUILD_FORMAT = 1
 
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import math
 
-from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the contact FMU's own kernel
+from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the FMUs' own kernel
+from cosim.fmu_sources.cosim_kernel.network import NetworkForce
 
 # --- 002 paper (Wang et al., connected multi-car train), Table 2 -----------------------------
 T2 = {"m_c": 8041.3, "m_t": 350.26, "m_w": 1117.9, "I_cx": 31931.0, "I_cy": 386009.0, "I_cz": 357603.0,
@@ -73,12 +74,14 @@ def _suspend(inst: dict, conns: list, name: str, spec: dict, top: str, bottom: s
 
 
 def _three_axis(per_axis: dict) -> dict:
-    """A ``suspension`` instance from {axis: (network, {element: value})}."""
-    params = {}
+    """A ``suspension`` instance from {axis: (network, {element: value})}; ``suspension_inerter``
+    when a network passes acceleration straight through (an inerter in a parallel branch)."""
+    params, direct = {}, False
     for ax, (network, values) in per_axis.items():
         params[f"network_{ax}"] = network
         params.update({f"{k}_{ax}": v for k, v in values.items()})
-    return {"fmu": "suspension", "parameters": params}
+        direct |= NetworkForce(network, values).uses_acceleration
+    return {"fmu": "suspension_inerter" if direct else "suspension", "parameters": params}
 
 
 def _car(inst: dict, conns: list, inputs: list, p: str, x0: float, geo: dict, bodies: dict, contact: dict,
@@ -222,10 +225,13 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
 # --- the 003 four-axle vehicle ------------------------------------------------------------------
 # Manchester benchmark passenger vehicle (Iwnicki 1998, via reference-data.md) for the masses, the
 # geometry and the suspension the 003 paper does not print; 003 Table 1/Table 2 for the trailing-arm bush.
+# C_sx: longitudinal secondary damping 200 kNs/m per side standing for yaw dampers, which the benchmark
+# lists none of; without them this vehicle hunts at 33.5 m/s with conicity 0.5 (its bush gives a
+# primary yaw stiffness of 15 MN·m/rad, a quarter of the benchmark's).
 MANCHESTER = {"m_w": 1813.0, "I_wx": 1120.0, "I_wz": 1120.0, "m_t": 2615.0, "I_tx": 1722.0, "I_ty": 1476.0,
               "I_tz": 3067.0, "m_c": 32000.0, "I_cx": 56800.0, "I_cy": 1.97e6, "I_cz": 1.97e6,
               "K_pz": 1.22e6, "C_pz": 4e3, "K_sz": 430e3, "C_sz": 20e3, "K_sy": 160e3, "C_sy": 32e3,
-              "K_sx": 160e3, "r0": 0.46, "b": 1.0, "L1": 1.28, "Lc": 9.5, "h_body": 1.8, "h_bogie": 0.6,
+              "K_sx": 160e3, "C_sx": 200e3, "r0": 0.46, "b": 1.0, "L1": 1.28, "Lc": 9.5, "h_body": 1.8, "h_bogie": 0.6,
               "h_sec": 0.8275, "h_prim": 0.46}
 BUSH_003 = {"k_by": 1.75e6, "K_sy": 0.5e6, "k_bx": 7.0e6, "c_bx": 7e3, "k_cx": 14e6, "K_sx": 0.5e6}
 # 003 Table 2: lateral k1y, k2y [N/m], c_by [Ns/m], b_by [kg], PYS [N·m/rad] -> k_bx = PYS/(2a²) − K_sx
@@ -279,7 +285,7 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
                                                         "c": BUSH_003["c_bx"]}),
                                 "y": (NETWORKS_003[layout], lateral),
                                 "z": ("S1", {"k": M["K_pz"], "c": M["C_pz"]})})
-        return _three_axis({"x": ("S1", {"k": M["K_sx"], "c": 0.0}), "y": ("S1", {"k": M["K_sy"], "c": M["C_sy"]}),
+        return _three_axis({"x": ("S1", {"k": M["K_sx"], "c": M["C_sx"]}), "y": ("S1", {"k": M["K_sy"], "c": M["C_sy"]}),
                             "z": ("S1", {"k": M["K_sz"], "c": M["C_sz"]})})
 
     inst, conns, inputs = {}, [], []
@@ -290,7 +296,8 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
            + (f", b_by {b_by:g} kg" if b_by else "") + (f", k2y {k2y / 1e6:g} MN/m" if k2y else "")
            + f"; primary yaw stiffness {pys / 1e6:g} MN·m/rad, so k_bx = {k_bx / 1e6:.3f} MN/m), conicity "
            f"{conicity:g}, {speed:g} m/s. The paper gives only the trailing-arm bush; masses, geometry and the "
-           "rest of the suspension are the Manchester benchmark vehicle's (Iwnicki 1998). The Fig. 5 topologies "
+           "rest of the suspension are the Manchester benchmark vehicle's (Iwnicki 1998), plus yaw dampers "
+           "(200 kNs/m per side, longitudinal secondary). The Fig. 5 topologies "
            "of S2–S4 are not in the text and are assumed. Ride comfort is the RMS lateral acceleration at the "
            "floor above each bogie (body.floor1.y.a, body.floor2.y.a).")
     orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,

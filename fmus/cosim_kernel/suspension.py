@@ -1,0 +1,83 @@
+"""Three-axis suspension element: one k/c/b network per axis x, y, z between two bodies (kernel).
+
+The rail vehicle's suspension at one point (a primary axlebox, a secondary
+side): terminals ``top`` (the upper body's port) and ``bottom``, each with axes
+x, y, z: inputs ``<t>.<axis>.x/.v/.a`` [m, m/s, m/s²], outputs ``<t>.<axis>.F``
+[N] (``.a`` only in ``suspension_inerter``).  Connect whole ports: ``{"from": "bogie1.p1l", "to": "pw1l.top"}``.  Per
+axis, extension δ = x_top − x_bottom and the network force (tension positive;
+the top body feels −force, the bottom +force) of ``network_<axis>`` over the
+elements ``k_<axis>``, ``k2_<axis>``, ``k3_<axis>`` [N/m], ``c_<axis>``,
+``c2_<axis>`` [N·s/m], ``b_<axis>``, ``b2_<axis>`` [kg] (see
+cosim_kernel.network; write the network with the plain names, e.g.
+``k || (k2 + c)``).  One FMU instead of three one-axis struts: the same physics
+as ``strut``, a third of the co-simulation traffic.
+"""
+from . import network as net
+from .slave import PortSlave
+
+AXES = ("x", "y", "z")
+ELEMENTS = {"k": "N/m", "k2": "N/m", "k3": "N/m", "c": "N.s/m", "c2": "N.s/m", "b": "kg", "b2": "kg"}
+
+
+class SuspensionSlave(PortSlave):
+    """``ACCELERATION`` False: the terminals take x and v only, and every network must transmit no
+    force directly from acceleration (no inerter in a parallel branch): the element then adds no
+    algebraic loop to the co-simulation.  True: the terminals also take .a."""
+
+    ACCELERATION = True
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for ax in AXES:
+            self.parameter(f"network_{ax}", "k || c", f"network along {ax}")
+            for name, unit in ELEMENTS.items():
+                self.parameter(f"{name}_{ax}", 0.0, f"element {name} along {ax}", unit)
+        self.q = "xva" if self.ACCELERATION else "xv"
+        for t in ("top", "bottom"):
+            for ax in AXES:
+                for q in self.q:
+                    self.input(f"{t}.{ax}.{q}", 0.0, "terminal motion", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
+        for ax in AXES:
+            deps = tuple(f"{t}.{ax}.{q}" for t in ("top", "bottom") for q in self.q)
+            self.output(f"top.{ax}.F", lambda ax=ax: -self.force(ax), deps, f"force on the top body ({ax})", "N")
+            self.output(f"bottom.{ax}.F", lambda ax=ax: self.force(ax), deps, f"force on the bottom body ({ax})",
+                        "N")
+            self.output(f"force_{ax}", lambda ax=ax: self.force(ax), deps, f"element force along {ax}, tension +",
+                        "N")
+            self.output(f"deflection_{ax}", lambda ax=ax: self.delta(ax), (f"top.{ax}.x", f"bottom.{ax}.x"),
+                        f"extension along {ax}", "m")
+        self.initialise()
+
+    def initialise(self):
+        self.nets = {}
+        for ax in AXES:
+            values = {name: float(self.p[f"{name}_{ax}"]) for name in ELEMENTS}
+            try:
+                self.nets[ax] = net.NetworkForce(self.p[f"network_{ax}"], values, allowed=ELEMENTS)
+            except net.NetworkError as e:
+                raise ValueError(f"network_{ax}: {e}") from None
+            if not self.ACCELERATION and self.nets[ax].uses_acceleration:
+                raise ValueError(f"network_{ax} {self.p[f'network_{ax}']!r} passes acceleration straight "
+                                 f"through (an inerter in parallel): use the FMU 'suspension_inerter'")
+            self.nets[ax].delta_prev = self.delta(ax)
+
+    def delta(self, ax: str) -> float:
+        return self.u[f"top.{ax}.x"] - self.u[f"bottom.{ax}.x"]
+
+    def force(self, ax: str) -> float:
+        u = self.u
+        da = u[f"top.{ax}.a"] - u[f"bottom.{ax}.a"] if self.ACCELERATION else 0.0
+        return self.nets[ax].force(u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"], u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"], da)
+
+    def do_step(self, current_time, step_size):
+        for ax in AXES:
+            self.nets[ax].step(self.delta(ax), step_size)
+        self.time = current_time + step_size
+        return True
+
+    def internal_state(self):
+        return {ax: self.nets[ax].state() for ax in AXES}
+
+    def restore_internal_state(self, s):
+        for ax in AXES:
+            self.nets[ax].restore(s[ax])
