@@ -119,28 +119,61 @@ class LogData:
         return ["time", *self.signals]
 
 
-def read(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False) -> LogData:
-    """Read a cosim MCAP log into numpy arrays keyed ``<instance>.<variable>``.
-
-    ``signals``: names or glob patterns to keep (default all); ``t_range``: (t0, t1) [s].
-    A file without a summary (a run that was killed) is streamed up to its last whole chunk.
-    """
+def _select(names: list[str], signals) -> list[str]:
     import fnmatch
 
+    if signals is None:
+        return list(names)
+    return [s for s in names if any(fnmatch.fnmatchcase(s, p) for p in signals)]
+
+
+def _row_dtype(names: list[str], keep: list[str]) -> np.dtype:
+    """Structured dtype over one whole CDR message that picks ``time`` and the kept signals by their
+    byte offsets (4-byte CDR header, then packed float64: time, then the signals in order)."""
+    idx = {s: i + 1 for i, s in enumerate(names)}
+    return np.dtype({"names": ["time", *keep], "formats": ["<f8"] * (1 + len(keep)),
+                     "offsets": [4] + [4 + 8 * idx[s] for s in keep], "itemsize": 4 + 8 * (1 + len(names))})
+
+
+@dataclass
+class LogStream:
+    """What :func:`stream` found before the first message: names, metadata, attachments.
+
+    ``complete`` turns False once a truncated or summary-less file has been detected."""
+
+    path: Path
+    names: list[str]
+    keep: list[str]
+    metadata: dict[str, dict]
+    attachments: dict[str, bytes]
+    complete: bool
+    chunks: object = None
+
+    def __iter__(self):
+        return self.chunks
+
+
+def stream(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False,
+           chunk_messages: int = 65536) -> LogStream:
+    """Read a cosim MCAP log in pieces: iterate the returned object for ``(t, {signal: array})``
+    of at most ``chunk_messages`` messages each, in time order.
+
+    Only the messages in ``t_range`` = (t0, t1) [s] (t0 ≤ t < t1) are visited (the reader seeks
+    by the chunk index), and of each message only ``time`` and the signals matching ``signals``
+    (names or glob patterns) are decoded, through a structured dtype at their byte offsets, so
+    the memory held is one batch of messages whatever the log's size.  A file without a summary
+    (a run that was killed) is streamed up to its last whole record."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
-    from mcap.stream_reader import StreamReader
-    from mcap.records import Attachment, Channel, Message, Metadata
 
     from cosim.errors import CosimError
 
     path = Path(path)
     if not path.exists():
         raise CosimError(f"log file {path} does not exist")
-    names, rows, meta, atts, complete = None, [], {}, {}, True
-    start = None if t_range is None else int(t_range[0] * 1e9)
-    end = None if t_range is None else int(t_range[1] * 1e9)
-    channel_id = None
+    start = None if t_range is None or t_range[0] is None else int(round(t_range[0] * 1e9))
+    end = None if t_range is None or t_range[1] is None else int(round(t_range[1] * 1e9))
+    names, meta, atts = None, {}, {}
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
@@ -155,32 +188,142 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
             if attachments:
                 for a in reader.iter_attachments():
                     atts[a.name] = a.data
-            for _, _, msg in reader.iter_messages(topics=[TOPIC], start_time=start, end_time=end):
-                rows.append(msg.data)
+            complete = True
         except Exception:  # noqa: BLE001 - truncated or summary-less file: stream what is there
             complete = False
-            names, rows, meta = None, [], {}
-            f.seek(0)
-            try:
-                for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
-                    if isinstance(rec, Channel) and rec.topic == TOPIC:
-                        names, channel_id = json.loads(rec.metadata["signals"]), rec.id
-                    elif isinstance(rec, Message) and rec.channel_id == channel_id:
-                        if (start is None or rec.log_time >= start) and (end is None or rec.log_time < end):
-                            rows.append(rec.data)
-                    elif isinstance(rec, Metadata):
-                        meta[rec.name] = dict(rec.metadata)
-                    elif isinstance(rec, Attachment) and attachments:
-                        atts[rec.name] = rec.data
-            except Exception:  # noqa: BLE001 - stop at the truncation point
-                pass
+            names, meta, atts = _scan_records(path, attachments)
     if names is None:
         raise CosimError(f"{path}: not a cosim log (no {TOPIC} channel)")
-    n = 1 + len(names)
-    if rows:
-        arr = np.frombuffer(b"".join(r[4:] for r in rows), dtype="<f8").reshape(len(rows), n)
-    else:
-        arr = np.zeros((0, n))
-    keep = names if signals is None else [s for s in names if any(fnmatch.fnmatchcase(s, p) for p in signals)]
-    idx = {s: i + 1 for i, s in enumerate(names)}
-    return LogData(arr[:, 0].copy(), {s: arr[:, idx[s]].copy() for s in keep}, meta, atts, complete)
+    keep = _select(names, signals)
+    dtype = _row_dtype(names, keep)
+    log = LogStream(path, names, keep, meta, atts, complete)
+    raw = _messages_indexed(path, start, end) if complete else _messages_streamed(path, start, end)
+    log.chunks = _batches(raw, dtype, keep, chunk_messages)
+    return log
+
+
+def _scan_records(path: Path, attachments: bool):
+    """Names, metadata and attachments of a summary-less file, read record by record."""
+    from mcap.records import Attachment, Channel, Metadata
+    from mcap.stream_reader import StreamReader
+
+    names, meta, atts = None, {}, {}
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
+                if isinstance(rec, Channel) and rec.topic == TOPIC and names is None:
+                    names = json.loads(rec.metadata["signals"])
+                elif isinstance(rec, Metadata):
+                    meta[rec.name] = dict(rec.metadata)
+                elif isinstance(rec, Attachment) and attachments:
+                    atts[rec.name] = rec.data
+        except Exception:  # noqa: BLE001 - stop at the truncation point
+            pass
+    return names, meta, atts
+
+
+def _messages_indexed(path: Path, start, end):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        for _, _, msg in make_reader(f).iter_messages(topics=[TOPIC], start_time=start, end_time=end):
+            yield msg.data
+
+
+def _messages_streamed(path: Path, start, end):
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channel_id = None
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
+                if isinstance(rec, Channel) and rec.topic == TOPIC:
+                    channel_id = rec.id
+                elif isinstance(rec, Message) and rec.channel_id == channel_id:
+                    if (start is None or rec.log_time >= start) and (end is None or rec.log_time < end):
+                        yield rec.data
+        except Exception:  # noqa: BLE001 - stop at the truncation point
+            return
+
+
+def _batches(raw, dtype: np.dtype, keep: list[str], n: int):
+    batch = []
+    for data in raw:
+        batch.append(data)
+        if len(batch) >= n:
+            yield _decode(batch, dtype, keep)
+            batch = []
+    if batch:
+        yield _decode(batch, dtype, keep)
+
+
+def _decode(batch: list[bytes], dtype: np.dtype, keep: list[str]):
+    rec = np.frombuffer(b"".join(batch), dtype=dtype)
+    return np.ascontiguousarray(rec["time"]), {s: np.ascontiguousarray(rec[s]) for s in keep}
+
+
+def time_span(path) -> tuple[float, float, int]:
+    """First and last message time [s] and message count of a log, from its summary when it has
+    one (no message is read), else by streaming only the times."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+        st = summary.statistics if summary is not None else None
+        if st is not None and st.message_count:
+            return st.message_start_time / 1e9, st.message_end_time / 1e9, int(st.message_count)
+    except Exception:  # noqa: BLE001 - fall back to streaming
+        pass
+    t0, t1, count = None, None, 0
+    for t, _ in stream(path, signals=[]):
+        if t.size:
+            t0 = float(t[0]) if t0 is None else t0
+            t1, count = float(t[-1]), count + t.size
+    return (t0, t1, count) if count else (float("nan"), float("nan"), 0)
+
+
+def units(metadata: dict, attachments: dict[str, bytes]) -> dict[str, str]:
+    """Unit of each logged signal ``<instance>.<variable>`` from the attached modelDescriptions
+    (``fmu/<stem>/modelDescription.xml``) and the ``cosim`` metadata's instance → FMU file map."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        fmus = json.loads(metadata.get("cosim", {}).get("fmus", "{}"))
+    except ValueError:
+        return {}
+    per_stem = {}
+    out = {}
+    for inst, info in fmus.items():
+        stem = Path(info.get("file", "")).stem
+        if stem not in per_stem:
+            xml = attachments.get(f"fmu/{stem}/modelDescription.xml")
+            table = {}
+            if xml:
+                root = ET.fromstring(xml)
+                for v in root.iter("ScalarVariable"):
+                    real = v.find("Real")
+                    if real is not None and real.get("unit"):
+                        table[v.get("name")] = real.get("unit")
+            per_stem[stem] = table
+        for name, u in per_stem[stem].items():
+            out[f"{inst}.{name}"] = u
+    return out
+
+
+def read(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False) -> LogData:
+    """Read a cosim MCAP log into numpy arrays keyed ``<instance>.<variable>``.
+
+    ``signals``: names or glob patterns to keep (default all); ``t_range``: (t0, t1) [s].
+    Only the kept signals are decoded and held (see :func:`stream`).  A file without a summary
+    (a run that was killed) is streamed up to its last whole chunk.
+    """
+    log = stream(path, signals=signals, t_range=t_range, attachments=attachments)
+    times, cols = [], {s: [] for s in log.keep}
+    for t, sig in log:
+        times.append(t)
+        for s in log.keep:
+            cols[s].append(sig[s])
+    cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
+    return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete)
