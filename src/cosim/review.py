@@ -8,7 +8,7 @@ import numpy as np
 
 from cosim import analysis
 from cosim.errors import CosimError
-from cosim.log import read
+from cosim.log import read, stream, time_span
 
 
 def stats_table(path, signals=None) -> list[dict]:
@@ -112,34 +112,82 @@ def flagship(out: Path, folder: Path) -> str:
     return "\n".join(lines)
 
 
+class _Aligned:
+    """One log's signals, streamed, interpolated linearly at increasing query times."""
+
+    def __init__(self, path, names):
+        self._chunks = iter(stream(path, signals=names))
+        self.names = names
+        self.t = np.zeros(0)
+        self.x = {n: np.zeros(0) for n in names}
+        self._done = False
+
+    def at(self, tq: np.ndarray) -> dict[str, np.ndarray]:
+        while not self._done and (self.t.size == 0 or self.t[-1] < tq[-1]):
+            try:
+                t, sig = next(self._chunks)
+            except StopIteration:
+                self._done = True
+                break
+            self.t = np.concatenate([self.t, t])
+            for n in self.names:
+                self.x[n] = np.concatenate([self.x[n], sig[n]])
+        out = {n: np.interp(tq, self.t, self.x[n]) for n in self.names}
+        k = max(int(np.searchsorted(self.t, tq[-1], side="right")) - 1, 0)  # keep the sample before the next query
+        self.t = self.t[k:]
+        for n in self.names:
+            self.x[n] = self.x[n][k:]
+        return out
+
+
 def compare(paths, signals=None, reference: int = 0):
     """Runs side by side, signal by signal, on a common time grid.
 
     Signals present in every log are compared; runs with different steps are aligned
-    by linear interpolation onto the first run's times (restricted to the common time
+    by linear interpolation onto the reference run's times (restricted to the common time
     span).  Per signal and run: RMS, peak |x|, peak-to-peak, RMS of the difference to the
-    reference run and the change of the RMS against it [%].  Returns (rows, names)."""
-    import fnmatch
-
-    logs = [read(p, signals=signals) for p in paths]
-    common = [n for n in logs[0].signals if all(n in lg.signals for lg in logs[1:])]
-    if signals:
-        common = [n for n in common if any(fnmatch.fnmatchcase(n, pat) for pat in signals)]
+    reference run and the change of the RMS against it [%].  The logs are streamed together
+    in batches and only the compared signals are decoded, so memory does not grow with the
+    logs' length.  Returns (rows, names)."""
+    heads = [stream(p, signals=signals) for p in paths]
+    common = [n for n in heads[0].keep if all(n in h.keep for h in heads[1:])]
     if not common:
         raise CosimError(f"no signal is in every log{' and matches ' + ' '.join(signals) if signals else ''}")
-    t0 = max(lg.time[0] for lg in logs)
-    t1 = min(lg.time[-1] for lg in logs)
-    ref_t = logs[reference].time
-    grid = ref_t[(ref_t >= t0 - 1e-12) & (ref_t <= t1 + 1e-12)]
+    spans = [time_span(p) for p in paths]
+    if any(c == 0 for _, _, c in spans):
+        empty = [str(p) for p, (_, _, c) in zip(paths, spans) if c == 0]
+        raise CosimError(f"{', '.join(empty)}: the log has no message")
+    t0 = max(s[0] for s in spans) - 1e-9
+    t1 = min(s[1] for s in spans) + 1e-9
+    others = [_Aligned(p, common) if k != reference else None for k, p in enumerate(paths)]
+    acc = {(n, k): dict(n=0, s2=0.0, pk=0.0, lo=np.inf, hi=-np.inf, d2=0.0)
+           for n in common for k in range(len(paths))}
+    for t, ref in stream(paths[reference], signals=common):
+        sel = (t >= t0) & (t <= t1)
+        if not sel.any():
+            continue
+        tq = t[sel]
+        series = [{n: ref[n][sel] for n in common} if o is None else o.at(tq) for o in others]
+        for n in common:
+            base = series[reference][n]
+            for k, ser in enumerate(series):
+                x, a = ser[n], acc[(n, k)]
+                a["n"] += x.size
+                a["s2"] += float(np.dot(x, x))
+                a["pk"] = max(a["pk"], float(np.max(np.abs(x))))
+                a["lo"], a["hi"] = min(a["lo"], float(x.min())), max(a["hi"], float(x.max()))
+                d = x - base
+                a["d2"] += float(np.dot(d, d))
+    if acc[(common[0], reference)]["n"] == 0:
+        raise CosimError(f"the logs share no time span ({', '.join(map(str, paths))})")
     rows = []
-    for name in common:
-        series = [np.interp(grid, lg.time, lg[name]) for lg in logs]
-        base = series[reference]
-        base_rms = analysis.rms(base)
-        for k, (p, x) in enumerate(zip(paths, series)):
-            r = analysis.rms(x)
-            rows.append({"signal": name, "run": str(p), "rms": r, "peak": analysis.peak(x),
-                         "peak_to_peak": analysis.peak_to_peak(x), "rms_difference": analysis.rms(x - base),
+    for n in common:
+        base_rms = np.sqrt(acc[(n, reference)]["s2"] / acc[(n, reference)]["n"])
+        for k, p in enumerate(paths):
+            a = acc[(n, k)]
+            r = float(np.sqrt(a["s2"] / a["n"]))
+            rows.append({"signal": n, "run": str(p), "rms": r, "peak": a["pk"], "peak_to_peak": a["hi"] - a["lo"],
+                         "rms_difference": float(np.sqrt(a["d2"] / a["n"])),
                          "change_pct": (100.0 * (r - base_rms) / base_rms) if base_rms else float("nan")})
     return rows, common
 
