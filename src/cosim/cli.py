@@ -73,9 +73,42 @@ def _cmd_review(args) -> int:
 def _cmd_export(args) -> int:
     from cosim import review
 
-    n = review.export_csv(args.log, args.csv, signals=args.signals,
-                          t_range=(args.start, args.end) if args.start is not None or args.end is not None else None)
-    print(f"wrote {args.csv}: {n} rows")
+    if not args.csv and not args.parquet:
+        raise CosimError("export: give --csv FILE and/or --parquet FILE")
+    t_range = (args.start, args.end) if args.start is not None or args.end is not None else None
+    for out, fn in ((args.csv, review.export_csv), (args.parquet, review.export_parquet)):
+        if out:
+            n = fn(args.log, out, signals=args.signals, t_range=t_range)
+            print(f"wrote {out}: {n} rows")
+    return 0
+
+
+def _cmd_metrics(args) -> int:
+    from cosim import logmetrics, plot
+
+    runs = plot.load_runs(args.logs)
+    rows = logmetrics.table([d for _, d, _ in runs], args.metric, [u for _, _, u in runs])
+    for r in rows:
+        r["run"] = str(args.logs[r["run"]])
+    print(logmetrics.format_table(rows, "json" if args.json else "csv" if args.csv
+                                  else "markdown" if args.markdown else "table"))
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from cosim import plot
+
+    t_range = (args.start, args.end) if args.start is not None or args.end is not None else None
+    out = plot.plot(args.logs, args.signals, kind=args.kind, out=args.output, t_range=t_range, segment=args.segment)
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from cosim import report
+
+    out = report.report(args.logs, args.output, signals=args.signals, metric_specs=args.metric)
+    print(f"wrote {out}")
     return 0
 
 
@@ -173,9 +206,10 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true")
     v.set_defaults(func=_cmd_review)
 
-    e = sub.add_parser("export", help="export a log to CSV: a time column and one per signal")
+    e = sub.add_parser("export", help="export a log to CSV and/or Parquet: a time column and one per signal")
     e.add_argument("log")
-    e.add_argument("--csv", required=True)
+    e.add_argument("--csv", help="CSV file")
+    e.add_argument("--parquet", help="Parquet file (float64 columns, units in the field metadata)")
     e.add_argument("--signals", nargs="*", help="glob patterns")
     e.add_argument("--start", type=float)
     e.add_argument("--end", type=float)
@@ -211,6 +245,33 @@ def parser() -> argparse.ArgumentParser:
     fmt.add_argument("--markdown", action="store_true")
     fmt.add_argument("--json", action="store_true")
     c.set_defaults(func=_cmd_compare)
+
+    mt = sub.add_parser("metrics", help="comfort, road-holding and track metrics of runs, side by side")
+    mt.add_argument("logs", nargs="+")
+    mt.add_argument("--metric", action="append", metavar="NAME:SIGNAL[,SIGNAL][@k=v]",
+                    help="e.g. iso2631_wk:body.top.z.a (default: the metrics that apply; see README)")
+    fmt = mt.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", action="store_true")
+    fmt.add_argument("--markdown", action="store_true")
+    fmt.add_argument("--json", action="store_true")
+    mt.set_defaults(func=_cmd_metrics)
+
+    pl = sub.add_parser("plot", help="overlay runs: time series, PSDs or frequency responses to PNG/SVG")
+    pl.add_argument("logs", nargs="+")
+    pl.add_argument("--signals", nargs="+", required=True, help="glob patterns (frf: input first, then outputs)")
+    pl.add_argument("--kind", choices=["time", "psd", "frf"], default="time")
+    pl.add_argument("-o", "--output", required=True, help="plot file, .png or .svg")
+    pl.add_argument("--start", type=float)
+    pl.add_argument("--end", type=float)
+    pl.add_argument("--segment", type=float, help="Welch segment [s] for psd/frf")
+    pl.set_defaults(func=_cmd_plot)
+
+    rp = sub.add_parser("report", help="one self-contained HTML page: metadata, metrics, comparison, plots")
+    rp.add_argument("logs", nargs="+")
+    rp.add_argument("-o", "--output", required=True, help="HTML file")
+    rp.add_argument("--signals", nargs="*", help="glob patterns of the plotted and compared signals")
+    rp.add_argument("--metric", action="append", metavar="NAME:SIGNAL[,SIGNAL][@k=v]")
+    rp.set_defaults(func=_cmd_report)
 
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")
     f.add_argument("--out", default="out", help="folder for the MCAP logs")

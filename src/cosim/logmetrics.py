@@ -1,0 +1,192 @@
+"""Metrics of logged runs: metric specs (``NAME:SIGNAL[,SIGNAL…][@key=value,…]``), the default
+set for a log, and the side-by-side table over several runs.  The numbers come from
+:mod:`cosim.metrics`; this module only finds the signals, the sample rate and the units."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim import metrics
+from cosim.errors import CosimError
+
+# name: (number of signals (None: any), unit ('=' the signal's own), description)
+METRICS = {
+    "rms": (1, "=", "RMS of the signal"),
+    "peak": (1, "=", "peak |x|"),
+    "j1": (1, "m/s2", "J1: RMS body vertical acceleration (000 paper)"),
+    "iso2631_wk": (1, "m/s2", "ISO 2631-1 Wk-weighted RMS acceleration (vertical)"),
+    "iso2631_wd": (1, "m/s2", "ISO 2631-1 Wd-weighted RMS acceleration (horizontal)"),
+    "wb_rms": (1, "m/s2", "Wb-weighted RMS acceleration (EN 12299 vertical)"),
+    "n_mv": (3, "", "EN 12299 mean comfort N_MV (x, y, z floor accelerations; '-' for one not logged)"),
+    "sperling_wz": (1, "", "Sperling ride index Wz (@direction=vertical|lateral)"),
+    "dynamic_tyre_load": (1, "N", "RMS tyre force about static (@static=N)"),
+    "working_space_peak": (1, "m", "suspension working space: peak |relative displacement|"),
+    "working_space_rms": (1, "m", "suspension working space: RMS relative displacement"),
+    "settling_time": (1, "s", "settling time, 2 % of the maximum (002 paper)"),
+    "sum_y": (None, "N", "peak wheelset ΣY, 2 m moving average (@axle_load=N, speed=m/s; default the track's)"),
+    "sum_y_ratio": (None, "", "peak ΣY over the GM/TT0088 limit W/3 + 10 kN (@axle_load=N)"),
+    "wear_number": (4, "N", "mean wear number Tγ = Tx·γx + Ty·γy (signals Tx, γx, Ty, γy)"),
+}
+
+
+@dataclass
+class Spec:
+    """One metric request: metric name, signals and keyword parameters."""
+
+    text: str
+    name: str
+    signals: list[str]
+    params: dict
+
+
+def parse(text: str) -> Spec:
+    """``iso2631_wk:body.top.z.a`` or ``sum_y:ws.left.y.F,ws.right.y.F@axle_load=96000``."""
+    head, _, opts = text.partition("@")
+    name, _, sigs = head.partition(":")
+    name = name.strip()
+    if name not in METRICS:
+        raise CosimError(f"metric {text!r}: unknown metric {name!r}; expected one of {', '.join(METRICS)}")
+    signals = [s.strip() for s in sigs.split(",") if s.strip()]
+    want = METRICS[name][0]
+    if not signals or (want is not None and len(signals) != want):
+        raise CosimError(f"metric {text!r}: expected {want or 'one or more'} signal(s) after '{name}:'")
+    params = {}
+    for kv in filter(None, (p.strip() for p in opts.split(","))):
+        k, eq, v = kv.partition("=")
+        if not eq:
+            raise CosimError(f"metric {text!r}: parameter {kv!r} should be key=value")
+        try:
+            params[k.strip()] = float(v)
+        except ValueError:
+            params[k.strip()] = v.strip()
+    return Spec(text, name, signals, params)
+
+
+DEFAULTS = [("j1", "body.top.z.a"), ("iso2631_wk", "body.top.z.a"), ("sperling_wz", "body.top.z.a"),
+            ("working_space_peak", "strut.deflection"), ("working_space_rms", "strut.deflection"),
+            ("dynamic_tyre_load", "tyre.load"), ("settling_time", "body.top.z.x")]
+
+
+def default_specs(signals) -> list[Spec]:
+    """The metrics that apply to a log's signals (the quarter car's and the one-wheel train's names)."""
+    return [parse(f"{n}:{s}") for n, s in DEFAULTS if s in signals]
+
+
+def _uniform(t: np.ndarray, x: np.ndarray):
+    dt = float(np.median(np.diff(t)))
+    if np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12):
+        return x, dt
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
+    return np.interp(grid, t, x), dt
+
+
+def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
+    """Value of one metric on a :class:`cosim.log.LogData`: {metric, signals, value, unit}."""
+    t = data.time
+    if t.size < 2:
+        raise CosimError(f"metric {spec.text!r}: the log has fewer than two samples")
+    arrays = []
+    for s in spec.signals:
+        if s == "-" and spec.name == "n_mv":
+            arrays.append(np.zeros_like(t))
+        elif s not in data:
+            raise CosimError(f"metric {spec.text!r}: signal {s!r} is not in the log")
+        else:
+            arrays.append(data[s])
+    xs, dt = zip(*(_uniform(t, x) for x in arrays))
+    dt, fs = dt[0], 1.0 / dt[0]
+    p = spec.params
+    try:
+        n = spec.name
+        if n in ("rms", "j1"):
+            v = float(np.sqrt(np.mean(xs[0] ** 2)))
+        elif n == "peak":
+            v = float(np.max(np.abs(xs[0])))
+        elif n in ("iso2631_wk", "iso2631_wd", "wb_rms"):
+            v = metrics.weighted_rms(xs[0], fs, {"iso2631_wk": "Wk", "iso2631_wd": "Wd", "wb_rms": "Wb"}[n])
+        elif n == "n_mv":
+            v = metrics.n_mv(*xs, fs=fs, window=p.get("window", 5.0))
+        elif n == "sperling_wz":
+            v = metrics.sperling_wz(xs[0], fs, p.get("direction", "vertical"))
+        elif n == "dynamic_tyre_load":
+            v = metrics.dynamic_tyre_load(xs[0], p.get("static", 0.0))
+        elif n == "working_space_peak":
+            v = metrics.working_space(xs[0])["peak"]
+        elif n == "working_space_rms":
+            v = metrics.working_space(xs[0])["rms"]
+        elif n == "settling_time":
+            tu = t[0] + dt * np.arange(xs[0].size)
+            v = metrics.settling_time(tu, xs[0], p.get("final"))
+        elif n in ("sum_y", "sum_y_ratio"):
+            if "axle_load" not in p:
+                raise CosimError(f"metric {spec.text!r}: give the static axle load, e.g. @axle_load=96000 [N]")
+            speed = p.get("speed") or _track_speed(data)
+            if not speed:
+                raise CosimError(f"metric {spec.text!r}: the log has no track speed; give @speed=m/s")
+            r = metrics.sum_y(xs, dt, speed, p["axle_load"])
+            v = r["peak"] if n == "sum_y" else r["ratio"]
+        elif n == "wear_number":
+            v = float(np.mean(metrics.wear_number(*xs)))
+        else:  # pragma: no cover - METRICS and this switch list the same names
+            raise CosimError(f"metric {spec.text!r} has no implementation")
+    except ValueError as e:
+        raise CosimError(f"metric {spec.text!r}: {e}") from None
+    unit = METRICS[spec.name][1]
+    if unit == "=":
+        unit = (units or {}).get(spec.signals[0], "")
+    return {"metric": spec.name, "signals": ",".join(spec.signals), "value": float(v), "unit": unit,
+            "spec": spec.text}
+
+
+def _track_speed(data) -> float | None:
+    try:
+        return float(json.loads(data.metadata.get("cosim", {}).get("track", "{}")).get("speed")) or None
+    except (TypeError, ValueError):
+        return None
+
+
+def table(logs, specs_text=None, units: list[dict] | None = None) -> list[dict]:
+    """Metrics side by side: one row per metric and run, with the change [%] against the first run.
+    ``logs``: LogData objects; ``specs_text``: metric specs (default :func:`default_specs` of the
+    first log)."""
+    specs = [parse(s) for s in specs_text] if specs_text else default_specs(logs[0].signals)
+    rows = []
+    for spec in specs:
+        base = None
+        for k, lg in enumerate(logs):
+            r = evaluate(spec, lg, units[k] if units else None)
+            base = r["value"] if k == 0 else base
+            r["run"] = k
+            r["change_pct"] = 100.0 * (r["value"] - base) / base if base else float("nan")
+            rows.append(r)
+    return rows
+
+
+def format_table(rows, style: str = "table") -> str:
+    """Metric rows as a terminal table, CSV, Markdown or JSON."""
+    cols = ["metric", "signals", "run", "value", "unit", "change_pct"]
+    if style == "json":
+        return json.dumps(rows, indent=2)
+
+    def cell(r, c):
+        v = r[c]
+        return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    if style == "csv":
+        import csv
+        import io
+
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+        return buf.getvalue().rstrip("\n")
+    if style == "markdown":
+        return "\n".join(["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+                         + ["| " + " | ".join(cell(r, c) for c in cols) + " |" for r in rows])
+    width = {c: max(len(c), *(len(cell(r, c)) for r in rows)) if rows else len(c) for c in cols}
+    num = ("value", "change_pct")
+    line = (lambda vals: "  ".join(v.rjust(width[c]) if c in num else v.ljust(width[c]) for c, v in zip(cols, vals)))
+    return "\n".join([line(cols)] + [line([cell(r, c) for c in cols]) for r in rows])

@@ -1,0 +1,96 @@
+"""``cosim report``: one self-contained HTML page over one or more runs (metadata, metric
+tables, the runs side by side, time-series and PSD plots embedded as base64 PNG data URIs;
+no external resource)."""
+from __future__ import annotations
+
+import base64
+import fnmatch
+import html
+import json
+from pathlib import Path
+
+from cosim import logmetrics, plot
+from cosim.review import compare
+
+# signals plotted when present (quarter car, one-wheel train); others with --signals
+DEFAULT_PLOTS = ["body.top.z.a", "body.top.z.x", "strut.deflection", "strut.force", "tyre.load"]
+
+
+def _table(header, rows) -> str:
+    h = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def _img(png: bytes, alt: str) -> str:
+    return f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">' \
+           f"<figcaption>{html.escape(alt)}</figcaption></figure>"
+
+
+def _meta_rows(label, d) -> list:
+    cosim = d.metadata.get("cosim", {})
+
+    def get(key):
+        try:
+            return json.loads(cosim.get(key, "null"))
+        except ValueError:
+            return cosim.get(key)
+
+    alg = get("algorithm") or {}
+    track = get("track") or {}
+    run = d.metadata.get("run", {})
+    t = d.time
+    return [["run", label], ["description", cosim.get("description", "")],
+            ["orchestration", cosim.get("orchestration", "")],
+            ["algorithm", f"{alg.get('name', '')}, extrapolation {alg.get('extrapolation', '')}, "
+                          f"h = {alg.get('step_size', '')} s" if alg else ""],
+            ["track", f"{track.get('file', '')} at {track.get('speed', '')} m/s" if track else "–"],
+            ["messages", f"{t.size}, t = {t[0]:g}–{t[-1]:g} s" if t.size else "0"],
+            ["complete", "yes" if d.complete else "no (truncated log, read up to its last whole chunk)"],
+            ["wall time", f"{float(run['wall_time_s']):.3g} s" if "wall_time_s" in run else "–"],
+            ["versions", ", ".join(f"{k} {v}" for k, v in (get("versions") or {}).items())]]
+
+
+def report(paths, out, signals=None, metric_specs=None, title: str | None = None) -> Path:
+    """Write the HTML report of the logs ``paths`` to ``out``; ``signals`` (glob patterns) choose
+    the plotted and compared signals (default: those of DEFAULT_PLOTS in every log);
+    ``metric_specs``: see :mod:`cosim.logmetrics` (default: the metrics that apply)."""
+    runs = plot.load_runs(paths)
+    common = [n for n in runs[0][1].signals if all(n in d.signals for _, d, _ in runs[1:])]
+    shown = ([n for p in signals for n in common if fnmatch.fnmatchcase(n, p)] if signals
+             else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
+    shown = list(dict.fromkeys(shown))
+    parts = [f"<h1>{html.escape(title or 'cosim report: ' + ', '.join(r[0] for r in runs))}</h1>"]
+    parts.append("<h2>Runs</h2>")
+    for label, d, _ in runs:
+        parts.append(f"<h3>{html.escape(label)}</h3>" + _table(["", ""], _meta_rows(label, d)))
+    rows = logmetrics.table([d for _, d, _ in runs], metric_specs, [u for _, _, u in runs])
+    if rows:
+        parts.append("<h2>Metrics</h2>")
+        parts.append(_table(["metric", "signals", "run", "value", "unit", "change [%]"],
+                            [[r["metric"], r["signals"], runs[r["run"]][0], r["value"], r["unit"],
+                              r["change_pct"] if r["run"] else "–"] for r in rows]))
+    if len(runs) > 1 and shown:
+        cmp_rows, _ = compare(paths, signals=shown)
+        parts.append("<h2>Side by side (aligned on the first run's times)</h2>")
+        label_of = {str(p): lab for p, (lab, _, _) in zip(paths, runs)}
+        parts.append(_table(["signal", "run", "RMS", "peak", "peak-to-peak", "RMS difference", "change [%]"],
+                            [[r["signal"], label_of[r["run"]], r["rms"], r["peak"], r["peak_to_peak"],
+                              r["rms_difference"], r["change_pct"]] for r in cmp_rows]))
+    if shown:
+        parts.append("<h2>Plots</h2>")
+        parts.append(_img(plot.png_bytes(plot.figure(runs, shown, "time")), "time histories: " + ", ".join(shown)))
+        parts.append(_img(plot.png_bytes(plot.figure(runs, shown, "psd")), "Welch PSD: " + ", ".join(shown)))
+    style = ("body{font-family:sans-serif;margin:2em;max-width:70em}table{border-collapse:collapse;margin:0.5em 0}"
+             "td,th{border:1px solid #bbb;padding:2px 8px;text-align:left}th{background:#eee}"
+             "img{max-width:100%}figure{margin:1em 0}")
+    page = (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>cosim report</title>"
+            f"<style>{style}</style></head><body>{''.join(parts)}</body></html>")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page, encoding="utf-8")
+    return out
