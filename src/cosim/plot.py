@@ -21,6 +21,8 @@ def _mpl():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    plt.rcParams["svg.fonttype"] = "none"  # SVG text stays text (searchable, editable)
+
     return plt
 
 

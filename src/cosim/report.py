@@ -17,9 +17,9 @@ DEFAULT_PLOTS = ["body.top.z.a", "body.top.z.x", "strut.deflection", "strut.forc
 
 
 def _table(header, rows) -> str:
-    h = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
+    h = "<thead><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in header) + "</tr></thead>" if header else ""
     body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+    return f"<table>{h}<tbody>{body}</tbody></table>"
 
 
 def _fmt(v) -> str:
@@ -67,7 +67,7 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
     parts = [f"<h1>{html.escape(title or 'cosim report: ' + ', '.join(r[0] for r in runs))}</h1>"]
     parts.append("<h2>Runs</h2>")
     for label, d, _ in runs:
-        parts.append(f"<h3>{html.escape(label)}</h3>" + _table(["", ""], _meta_rows(label, d)))
+        parts.append(f"<h3>{html.escape(label)}</h3>" + _table(None, _meta_rows(label, d)))
     rows = logmetrics.table([d for _, d, _ in runs], metric_specs, [u for _, _, u in runs])
     if rows:
         parts.append("<h2>Metrics</h2>")

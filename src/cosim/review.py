@@ -148,8 +148,8 @@ def flagship(out: Path, folder: Path) -> str:
 class _Aligned:
     """One log's signals, streamed, interpolated linearly at increasing query times."""
 
-    def __init__(self, path, names):
-        self._chunks = iter(stream(path, signals=names))
+    def __init__(self, path, names, chunk_messages: int):
+        self._chunks = iter(stream(path, signals=names, chunk_messages=chunk_messages))
         self.names = names
         self.t = np.zeros(0)
         self.x = {n: np.zeros(0) for n in names}
@@ -173,7 +173,7 @@ class _Aligned:
         return out
 
 
-def compare(paths, signals=None, reference: int = 0):
+def compare(paths, signals=None, reference: int = 0, chunk_messages: int = 65536):
     """Runs side by side, signal by signal, on a common time grid.
 
     Signals present in every log are compared; runs with different steps are aligned
@@ -181,7 +181,7 @@ def compare(paths, signals=None, reference: int = 0):
     span).  Per signal and run: RMS, peak |x|, peak-to-peak, RMS of the difference to the
     reference run and the change of the RMS against it [%].  The logs are streamed together
     in batches and only the compared signals are decoded, so memory does not grow with the
-    logs' length.  Returns (rows, names)."""
+    logs' length (``chunk_messages`` per batch).  Returns (rows, names)."""
     heads = [stream(p, signals=signals) for p in paths]
     common = [n for n in heads[0].keep if all(n in h.keep for h in heads[1:])]
     if not common:
@@ -192,10 +192,10 @@ def compare(paths, signals=None, reference: int = 0):
         raise CosimError(f"{', '.join(empty)}: the log has no message")
     t0 = max(s[0] for s in spans) - 1e-9
     t1 = min(s[1] for s in spans) + 1e-9
-    others = [_Aligned(p, common) if k != reference else None for k, p in enumerate(paths)]
+    others = [_Aligned(p, common, chunk_messages) if k != reference else None for k, p in enumerate(paths)]
     acc = {(n, k): dict(n=0, s2=0.0, pk=0.0, lo=np.inf, hi=-np.inf, d2=0.0)
            for n in common for k in range(len(paths))}
-    for t, ref in stream(paths[reference], signals=common):
+    for t, ref in stream(paths[reference], signals=common, chunk_messages=chunk_messages):
         sel = (t >= t0) & (t <= t1)
         if not sel.any():
             continue
