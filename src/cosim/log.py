@@ -226,7 +226,12 @@ def _messages_indexed(path: Path, start, end):
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
-        for _, _, msg in make_reader(f).iter_messages(topics=[TOPIC], start_time=start, end_time=end):
+        reader = make_reader(f)
+        try:  # mcap >= 1.3 names the bounds; start inclusive, end exclusive either way
+            msgs = reader.iter_messages(topics=[TOPIC], starting_at=start, ending_before=end)
+        except TypeError:
+            msgs = reader.iter_messages(topics=[TOPIC], start_time=start, end_time=end)
+        for _, _, msg in msgs:
             yield msg.data
 
 
