@@ -60,10 +60,9 @@ def test_streamed_compare_in_small_batches_equals_interpolation_in_memory(runs):
 
 
 def test_metrics_command_reports_what_the_logs_hold(runs):
-    r = cosim_cli("metrics", runs["passive"], runs["pi"], "--json",
-                  "--metric", "j1:body.top.z.a", "--metric", "dynamic_tyre_load:tyre.load",
-                  "--metric", "working_space_peak:strut.deflection", "--metric", "rms:strut.force",
-                  "--metric", "iso2631_wk:body.top.z.a")
+    r = cosim_cli("metrics", runs["passive"], runs["pi"], "--json", "--metrics", "j1:body.top.z.a",
+                  "dynamic_tyre_load:tyre.load", "working_space_peak:strut.deflection", "rms:strut.force",
+                  "iso2631_wk:body.top.z.a")
     assert r.returncode == 0, r.stderr
     rows = {(x["metric"], x["run"]): x for x in json.loads(r.stdout)}
     p, q = read(runs["passive"]), read(runs["pi"])
@@ -85,10 +84,15 @@ def test_metrics_command_reports_what_the_logs_hold(runs):
     w[1:] = iso_weighting(f[1:], **WK)
     y = np.fft.irfft(spec * w, n)
     assert rows[("iso2631_wk", str(runs["pi"]))]["value"] == pytest.approx(np.sqrt(np.sum(y ** 2) / x.size), rel=0.01)
-    bad = cosim_cli("metrics", runs["pi"], "--metric", "j1:body.nothing")
+    bad = cosim_cli("metrics", runs["pi"], "--metrics", "j1:body.nothing")
     assert bad.returncode == 2 and "body.nothing" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
-    bad = cosim_cli("metrics", runs["pi"], "--metric", "comfort:body.top.z.a")
+    bad = cosim_cli("metrics", runs["pi"], "--metrics", "comfort:body.top.z.a")
     assert bad.returncode == 2 and "unknown metric" in bad.stderr and "Traceback" not in bad.stderr
+    both = cosim_cli("compare", runs["passive"], runs["pi"], "--signals", "body.top.z.a", "--json",
+                     "--metrics", "j1:body.top.z.a")
+    assert both.returncode == 0, both.stderr
+    out = json.loads(both.stdout)
+    assert out["metrics"][1]["change_pct"] == pytest.approx(out["signals"][1]["change_pct"], rel=1e-9)
 
 
 def _decode_png(data: bytes):
@@ -192,3 +196,21 @@ def test_foxglove_layout_plots_fields_of_the_flagship_logs(runs):
             assert isinstance(getattr(getattr(msg, inst), field), float), p
     panels = set(re.findall(r'"((?:Plot|RawMessages)![a-z]+)"', json.dumps(layout["layout"])))
     assert panels == set(layout["configById"])
+
+
+def test_stream_reads_a_log_with_another_channel_interleaved(tmp_path):
+    """Chunks that hold other records between the messages are walked record by record."""
+    from cosim.log import McapLog
+
+    path = tmp_path / "mixed.mcap"
+    log = McapLog(path, {"a": ["x", "y"]}, {}, {}, chunk_size=4096)
+    other = log._w.register_channel("/other", "json", 0)
+    t = np.arange(2000) * 1e-3
+    for k, tk in enumerate(t):
+        log.write(tk, np.array([np.sin(tk), 2.0 * k]))
+        if k % 3 == 0:
+            log._w.add_message(other, log_time=int(tk * 1e9), data=b'{"n": %d}' % k, publish_time=int(tk * 1e9))
+    log.close()
+    d = read(path, t_range=(0.5, 1.5))
+    sel = (t >= 0.5 - 1e-12) & (t < 1.5 - 1e-12)
+    assert np.array_equal(d.time, t[sel]) and np.array_equal(d["a.y"], 2.0 * np.nonzero(sel)[0])

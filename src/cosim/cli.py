@@ -86,8 +86,8 @@ def _cmd_export(args) -> int:
 def _cmd_metrics(args) -> int:
     from cosim import logmetrics, plot
 
-    runs = plot.load_runs(args.logs)
-    rows = logmetrics.table([d for _, d, _ in runs], args.metric, [u for _, _, u in runs])
+    runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
+    rows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
     for r in rows:
         r["run"] = str(args.logs[r["run"]])
     print(logmetrics.format_table(rows, "json" if args.json else "csv" if args.csv
@@ -107,7 +107,7 @@ def _cmd_plot(args) -> int:
 def _cmd_report(args) -> int:
     from cosim import report
 
-    out = report.report(args.logs, args.output, signals=args.signals, metric_specs=args.metric)
+    out = report.report(args.logs, args.output, signals=args.signals, metric_specs=args.metrics)
     print(f"wrote {out}")
     return 0
 
@@ -135,7 +135,19 @@ def _cmd_compare(args) -> int:
 
     rows, _ = review.compare(args.logs, signals=args.signals)
     style = "json" if args.json else "csv" if args.csv else "markdown" if args.markdown else "table"
-    print(review.format_compare(rows, style))
+    if not args.metrics:
+        print(review.format_compare(rows, style))
+        return 0
+    from cosim import logmetrics, plot
+
+    runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
+    mrows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
+    for r in mrows:
+        r["run"] = str(args.logs[r["run"]])
+    if style == "json":
+        print(json.dumps({"signals": rows, "metrics": mrows}, indent=2))
+    else:
+        print(review.format_compare(rows, style) + "\n\n" + logmetrics.format_table(mrows, style))
     return 0
 
 
@@ -240,6 +252,8 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="runs side by side: RMS, peak, difference and change per signal")
     c.add_argument("logs", nargs="+")
     c.add_argument("--signals", nargs="*", help="glob patterns")
+    c.add_argument("--metrics", nargs="+", metavar="NAME:SIGNAL[,SIGNAL][@k=v]",
+                   help="also a metric table, e.g. iso2631_wk:body.top.z.a (see cosim metrics)")
     fmt = c.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true")
     fmt.add_argument("--markdown", action="store_true")
@@ -248,7 +262,7 @@ def parser() -> argparse.ArgumentParser:
 
     mt = sub.add_parser("metrics", help="comfort, road-holding and track metrics of runs, side by side")
     mt.add_argument("logs", nargs="+")
-    mt.add_argument("--metric", action="append", metavar="NAME:SIGNAL[,SIGNAL][@k=v]",
+    mt.add_argument("--metrics", nargs="+", metavar="NAME:SIGNAL[,SIGNAL][@k=v]",
                     help="e.g. iso2631_wk:body.top.z.a (default: the metrics that apply; see README)")
     fmt = mt.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true")
@@ -270,7 +284,8 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("logs", nargs="+")
     rp.add_argument("-o", "--output", required=True, help="HTML file")
     rp.add_argument("--signals", nargs="*", help="glob patterns of the plotted and compared signals")
-    rp.add_argument("--metric", action="append", metavar="NAME:SIGNAL[,SIGNAL][@k=v]")
+    rp.add_argument("--metrics", nargs="+", metavar="NAME:SIGNAL[,SIGNAL][@k=v]",
+                    help="metric specs as for cosim metrics (default: the metrics that apply)")
     rp.set_defaults(func=_cmd_report)
 
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")

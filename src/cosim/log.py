@@ -223,16 +223,75 @@ def _scan_records(path: Path, attachments: bool):
 
 
 def _messages_indexed(path: Path, start, end):
+    """Blocks of whole ``/cosim`` message payloads, chunk by chunk through the chunk index.
+
+    A chunk whose records after its leading schema/channel records are all messages of one
+    size (what :class:`McapLog` writes) is cut into payloads with one numpy view, selecting by
+    log time; any other chunk is walked record by record."""
+    from mcap.data_stream import ReadDataStream
     from mcap.reader import make_reader
+    from mcap.records import Chunk
 
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        try:  # mcap >= 1.3 names the bounds; start inclusive, end exclusive either way
-            msgs = reader.iter_messages(topics=[TOPIC], starting_at=start, ending_before=end)
-        except TypeError:
-            msgs = reader.iter_messages(topics=[TOPIC], start_time=start, end_time=end)
-        for _, _, msg in msgs:
-            yield msg.data
+        summary = make_reader(f).get_summary()
+        cid = next(c.id for c in summary.channels.values() if c.topic == TOPIC)
+        size = 4 + 8 * (1 + len(json.loads(summary.channels[cid].metadata["signals"])))
+        for ci in sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset)):
+            if (end is not None and ci.message_start_time >= end) or (start is not None and ci.message_end_time < start):
+                continue
+            if ci.message_index_offsets and cid not in ci.message_index_offsets:
+                continue
+            f.seek(ci.chunk_start_offset + 9)  # opcode and record length
+            chunk = Chunk.read(ReadDataStream(f))
+            block = _chunk_payloads(_decompress(chunk), cid, size, start, end)
+            if block:
+                yield block
+
+
+def _decompress(chunk) -> bytes:
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(chunk.data)
+    if chunk.compression == "zstd":
+        import zstandard
+
+        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    return chunk.data
+
+
+_MESSAGE = 0x05  # MCAP opcode
+_HEAD = 9 + 2 + 4 + 8 + 8  # opcode, length, channel id, sequence, log time, publish time
+
+
+def _chunk_payloads(data: bytes, cid: int, size: int, start, end) -> bytes:
+    """The payloads of channel ``cid`` with start ≤ log time < end in a chunk's records, joined."""
+    pos = 0
+    while pos < len(data) and data[pos] != _MESSAGE:  # schema and channel records come first
+        pos += 9 + int.from_bytes(data[pos + 1:pos + 9], "little")
+    rec = _HEAD + size
+    body = memoryview(data)[pos:]
+    if len(body) % rec == 0 and len(body):
+        arr = np.frombuffer(body, dtype=np.uint8).reshape(-1, rec)
+        length = arr[:, 1:9].copy().view("<u8")[:, 0]
+        chan = arr[:, 9:11].copy().view("<u2")[:, 0]
+        if np.all(arr[:, 0] == _MESSAGE) and np.all(length == rec - 9) and np.all(chan == cid):
+            t = arr[:, 15:23].copy().view("<u8")[:, 0]
+            sel = np.ones(t.size, bool)
+            if start is not None:
+                sel &= t >= start
+            if end is not None:
+                sel &= t < end
+            return arr[sel, _HEAD:].tobytes()
+    out = []  # general case: walk the records
+    while pos < len(data):
+        op, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+        if op == _MESSAGE and int.from_bytes(data[pos + 9:pos + 11], "little") == cid:
+            t = int.from_bytes(data[pos + 15:pos + 23], "little")
+            if (start is None or t >= start) and (end is None or t < end):
+                out.append(data[pos + _HEAD:pos + 9 + length])
+        pos += 9 + length
+    return b"".join(out)
 
 
 def _messages_streamed(path: Path, start, end):
@@ -253,18 +312,24 @@ def _messages_streamed(path: Path, start, end):
 
 
 def _batches(raw, dtype: np.dtype, keep: list[str], n: int):
-    batch = []
-    for data in raw:
-        batch.append(data)
-        if len(batch) >= n:
-            yield _decode(batch, dtype, keep)
-            batch = []
-    if batch:
-        yield _decode(batch, dtype, keep)
+    """Decode blocks of whole payloads (each a multiple of the message size) into batches of n."""
+    pending, count = [], 0
+    for block in raw:
+        pending.append(block)
+        count += len(block) // dtype.itemsize
+        if count >= n:
+            buf = b"".join(pending)
+            k = (count // n) * n
+            t, sig = _decode(buf[: k * dtype.itemsize], dtype, keep)
+            for i in range(0, k, n):
+                yield t[i:i + n], {s: v[i:i + n] for s, v in sig.items()}
+            pending, count = [buf[k * dtype.itemsize:]], count - k
+    if count:
+        yield _decode(b"".join(pending), dtype, keep)
 
 
-def _decode(batch: list[bytes], dtype: np.dtype, keep: list[str]):
-    rec = np.frombuffer(b"".join(batch), dtype=dtype)
+def _decode(buf: bytes, dtype: np.dtype, keep: list[str]):
+    rec = np.frombuffer(buf, dtype=dtype)
     return np.ascontiguousarray(rec["time"]), {s: np.ascontiguousarray(rec[s]) for s in keep}
 
 

@@ -74,6 +74,13 @@ def default_specs(signals) -> list[Spec]:
     return [parse(f"{n}:{s}") for n, s in DEFAULTS if s in signals]
 
 
+def needed_signals(specs_text=None) -> list[str]:
+    """The signals the metric specs (or the default set) read, so a log is read for those only."""
+    if specs_text:
+        return sorted({s for t in specs_text for s in parse(t).signals if s != "-"})
+    return sorted({s for _, s in DEFAULTS})
+
+
 def _uniform(t: np.ndarray, x: np.ndarray):
     dt = float(np.median(np.diff(t)))
     if np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12):

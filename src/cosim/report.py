@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 from cosim import logmetrics, plot
+from cosim.log import stream
 from cosim.review import compare
 
 # signals plotted when present (quarter car, one-wheel train); others with --signals
@@ -59,11 +60,12 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
     """Write the HTML report of the logs ``paths`` to ``out``; ``signals`` (glob patterns) choose
     the plotted and compared signals (default: those of DEFAULT_PLOTS in every log);
     ``metric_specs``: see :mod:`cosim.logmetrics` (default: the metrics that apply)."""
-    runs = plot.load_runs(paths)
-    common = [n for n in runs[0][1].signals if all(n in d.signals for _, d, _ in runs[1:])]
+    heads = [stream(p).keep for p in paths]  # names only: no message is read yet
+    common = [n for n in heads[0] if all(n in h for h in heads[1:])]
     shown = ([n for p in signals for n in common if fnmatch.fnmatchcase(n, p)] if signals
              else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
     shown = list(dict.fromkeys(shown))
+    runs = plot.load_runs(paths, shown + logmetrics.needed_signals(metric_specs))
     parts = [f"<h1>{html.escape(title or 'cosim report: ' + ', '.join(r[0] for r in runs))}</h1>"]
     parts.append("<h2>Runs</h2>")
     for label, d, _ in runs:
