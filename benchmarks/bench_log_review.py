@@ -1,7 +1,8 @@
 """Streaming log review at scale: write two MCAP logs of N messages (default 10^7) and compare
 two of their signals with ``cosim compare``; print the time and the peak memory of each phase.
 
-    python benchmarks/bench_log_review.py [N] [--keep]      # logs go to /tmp/cosim_bench_*.mcap
+    python benchmarks/bench_log_review.py [N] [--keep] [--reuse] [--baseline]
+    # logs go to /tmp/cosim_bench_{a,b}.mcap; --keep leaves them, --reuse takes them if there
 
 The compare runs in a child process (the real command line), so its peak resident memory
 (ru_maxrss of the child) is its own, not the writer's.  ``--baseline`` also times reading the two
@@ -52,10 +53,16 @@ def main() -> None:
     n = int(float(next((a for a in sys.argv[1:] if not a.startswith("--")), "1e7")))
     dt = 1e-3
     a, b = Path("/tmp/cosim_bench_a.mcap"), Path("/tmp/cosim_bench_b.mcap")
-    wa = write(a, n, dt, 0.0)
-    wb = write(b, n, dt, 0.1)
-    print(f"wrote 2 logs of {n} messages ({a.stat().st_size / 1e6:.0f} + {b.stat().st_size / 1e6:.0f} MB) "
-          f"in {wa:.1f} + {wb:.1f} s: {1e6 * wa / n:.2f} µs per message")
+    if "--reuse" in sys.argv and a.exists() and b.exists():
+        from cosim.log import time_span
+
+        n = time_span(a)[2]
+        print(f"reusing 2 logs of {n} messages ({a.stat().st_size / 1e6:.0f} + {b.stat().st_size / 1e6:.0f} MB)")
+    else:
+        wa = write(a, n, dt, 0.0)
+        wb = write(b, n, dt, 0.1)
+        print(f"wrote 2 logs of {n} messages ({a.stat().st_size / 1e6:.0f} + {b.stat().st_size / 1e6:.0f} MB) "
+              f"in {wa:.1f} + {wb:.1f} s: {1e6 * (wa + wb) / (2 * n):.2f} µs per message")
     sig = ["body.top.z.a", "strut.force"]
     wall, peak, out = child([sys.executable, "-m", "cosim", "compare", str(a), str(b), "--signals", *sig, "--json"])
     rows = json.loads(out)

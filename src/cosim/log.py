@@ -237,7 +237,9 @@ def _messages_indexed(path: Path, start, end):
         cid = next(c.id for c in summary.channels.values() if c.topic == TOPIC)
         size = 4 + 8 * (1 + len(json.loads(summary.channels[cid].metadata["signals"])))
         for ci in sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset)):
-            if (end is not None and ci.message_start_time >= end) or (start is not None and ci.message_end_time < start):
+            after = end is not None and ci.message_start_time >= end
+            before = start is not None and ci.message_end_time < start
+            if after or before:
                 continue
             if ci.message_index_offsets and cid not in ci.message_index_offsets:
                 continue

@@ -66,7 +66,7 @@ def figure(runs, patterns=None, kind: str = "time", segment: float | None = None
         inp, outs = names[0], names[1:]
         fig, axes = plt.subplots(2, len(outs), figsize=(6.4 * len(outs), 6), squeeze=False, sharex=True)
         for j, out in enumerate(outs):
-            for label, d, u in runs:
+            for label, d, _ in runs:
                 t = d.time
                 f, H, _ = analysis.frf_h1(t, d[inp], d[out], segment=segment)
                 keep = f > 0

@@ -97,7 +97,8 @@ def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
     unit = units(log.metadata, log.attachments)
     schema = pa.schema([pa.field("time", pa.float64(), metadata={"unit": "s"})]
                        + [pa.field(s, pa.float64(), metadata={"unit": unit.get(s, "")}) for s in log.keep],
-                       metadata={"source": str(path), "description": log.metadata.get("cosim", {}).get("description", "")})
+                       metadata={"source": str(path),
+                                 "description": log.metadata.get("cosim", {}).get("description", "")})
     Path(parquet_path).parent.mkdir(parents=True, exist_ok=True)
     n = 0
     with pq.ParquetWriter(parquet_path, schema) as w:
