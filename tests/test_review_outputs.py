@@ -214,3 +214,27 @@ def test_stream_reads_a_log_with_another_channel_interleaved(tmp_path):
     d = read(path, t_range=(0.5, 1.5))
     sel = (t >= 0.5 - 1e-12) & (t < 1.5 - 1e-12)
     assert np.array_equal(d.time, t[sel]) and np.array_equal(d["a.y"], 2.0 * np.nonzero(sel)[0])
+
+
+def test_stream_reads_an_unchunked_log(tmp_path):
+    """A log written without chunks (other MCAP writers do that) is read record by record."""
+    from mcap.writer import Writer
+
+    from cosim.log import CDR_HEADER, TOPIC, ros2msg_schema
+
+    path = tmp_path / "flat.mcap"
+    schema, fields = ros2msg_schema({"a": ["x"]})
+    with open(path, "wb") as f:
+        w = Writer(f, use_chunking=False)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("cosim_msgs/msg/Step", "ros2msg", schema.encode())
+        ch = w.register_channel(TOPIC, "cdr", sid, metadata={"signals": json.dumps(["a.x"]),
+                                                               "fields": json.dumps(fields)})
+        for k in range(100):
+            t = k * 0.01
+            w.add_message(ch, log_time=int(round(t * 1e9)), publish_time=int(round(t * 1e9)),
+                          data=CDR_HEADER + np.array([t, 3.0 * k]).tobytes())
+        w.finish()
+    d = read(path, t_range=(0.2, 0.5))
+    assert d.complete and np.allclose(d.time, np.arange(20, 50) * 0.01)
+    assert np.array_equal(d["a.x"], 3.0 * np.arange(20, 50))

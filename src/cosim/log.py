@@ -137,9 +137,9 @@ def _row_dtype(names: list[str], keep: list[str]) -> np.dtype:
 
 @dataclass
 class LogStream:
-    """What :func:`stream` found before the first message: names, metadata, attachments.
-
-    ``complete`` turns False once a truncated or summary-less file has been detected."""
+    """What :func:`stream` found before the first message: every signal name (``names``), the
+    ones decoded (``keep``), metadata, attachments, and ``complete`` (False for a file without a
+    summary, a run that was killed).  Iterating it yields the batches."""
 
     path: Path
     names: list[str]
@@ -236,6 +236,9 @@ def _messages_indexed(path: Path, start, end):
         summary = make_reader(f).get_summary()
         cid = next(c.id for c in summary.channels.values() if c.topic == TOPIC)
         size = 4 + 8 * (1 + len(json.loads(summary.channels[cid].metadata["signals"])))
+        if not summary.chunk_indexes:  # an unchunked file: records in sequence
+            yield from _messages_streamed(path, start, end)
+            return
         for ci in sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset)):
             after = end is not None and ci.message_start_time >= end
             before = start is not None and ci.message_end_time < start
