@@ -93,7 +93,7 @@ def figure(runs, patterns=None, kind: str = "time", segment: float | None = None
                 if t.size < 16:
                     raise CosimError(f"{name}: too few samples for a PSD")
                 f, p = metrics.psd(x, 1.0 / float(np.median(np.diff(t))), segment)
-                ax.semilogy(f[1:], p[1:], label=label, lw=1)
+                ax.loglog(f[1:], p[1:], label=label, lw=1)
         if kind == "time":
             ax.set_ylabel(_label(name, unit))
         else:
