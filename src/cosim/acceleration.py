@@ -90,7 +90,9 @@ class IQNILS:
         if not V:
             return x + self.omega0 * (xt - x)
         Vm, Wm = np.column_stack(V), np.column_stack(W)
-        # QR filter: drop columns that add (almost) nothing, newest kept first
+        # QR filter: drop the columns that add (almost) nothing, newest kept first; all of one
+        # pass's weak columns go at once (one QR per pass, not per column: with 70+ interface
+        # unknowns and reused columns, column-by-column filtering cost seconds per step)
         keep = list(range(Vm.shape[1]))
         while keep:
             Q, R = np.linalg.qr(Vm[:, keep])
@@ -98,7 +100,8 @@ class IQNILS:
             bad = np.flatnonzero(d < self.eps * max(1.0, float(np.linalg.norm(Vm[:, keep[0]]))))
             if not bad.size:
                 break
-            del keep[int(bad[-1])]
+            bad_set = set(int(b) for b in bad)
+            keep = [k for i, k in enumerate(keep) if i not in bad_set]
         if not keep:
             return x + self.omega0 * (xt - x)
         alpha = np.linalg.solve(R, -(Q.T @ r))  # least squares min |V α + r| through the reduced QR
