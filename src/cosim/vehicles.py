@@ -177,7 +177,7 @@ def _suspension_002(layout: str):
 
 
 def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str | None = None,
-              stop_time: float = 6.0, step_size: float = 1e-3) -> dict:
+              stop_time: float = 4.0, step_size: float = 2.5e-4) -> dict:
     """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers."""
     if cars < 1:
         raise ValueError("cars must be >= 1")
@@ -211,10 +211,12 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
               if cars > 1 else "")
            + ". Not printed in the paper and taken here: bogie centres at ±9.5 m (Manchester benchmark), car "
              "length 25 m, bogie centre of gravity at axle height. cosim critical-speed finds the hunting speed "
-             "from a lateral disturbance of the leading wheelset.")
+             "from a lateral disturbance of the leading wheelset. Step 0.25 ms: the light bogie's roll damping "
+             "(4·C_pz·b1²/I_tx ≈ 1000 1/s) makes explicit coupling at 1 ms unstable.")
     orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,
             "stop_time": stop_time, "step_size": step_size,
-            "algorithm": ({"name": "implicit", "extrapolation": 2, "tolerance": 1e-6, "max_iterations": 50, "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 8}}
+            "algorithm": ({"name": "implicit", "extrapolation": 2, "tolerance": 1e-5, "max_iterations": 300,
+                           "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 16}}
                           if implicit else {"name": "jacobi", "extrapolation": 2}),
             "track": {"speed": speed, "inputs": inputs}, "log": _log(prefixes)}
     if track:
@@ -306,6 +308,6 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
             "track": {"speed": speed, "start_distance": 20.0, "inputs": inputs}, "log": _log([""])}
     if track:
         orch["track"]["file"] = track
-    if layout in ("S2", "S3", "S4"):
-        orch["algorithm"] = {"name": "implicit", "extrapolation": 2, "tolerance": 1e-6, "max_iterations": 50, "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 8}}
+    # S2-S4 put a spring k2 in series with the inerter: no acceleration passes straight through, so
+    # the explicit master needs no loop iteration (the element integrates its inner states exactly)
     return orch
