@@ -113,6 +113,30 @@ def _cmd_flagship(args) -> int:
     return 0
 
 
+def _cmd_batch(args) -> int:
+    from cosim.studies import batch
+
+    b = batch.load(args.batch)
+    if args.dry_run:
+        for r in b.runs:
+            print(f"{r.index:4d}  {r.key}  {r.case or '-'}  seed={r.seed}  {json.dumps(r.values)}")
+        print(f"{len(b.runs)} runs")
+        return 0
+    res = batch.run(b, out_dir=args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
+                    progress=not args.no_progress)
+    print(batch.format_summary(res, b.value_keys, [m["name"] for m in b.metrics]))
+    return 1 if res.failed else 0
+
+
+def _cmd_optimize(args) -> int:
+    from cosim.studies import optimize
+
+    res = optimize.run(optimize.load(args.opt), out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
+                       progress=not args.no_progress, output=args.output)
+    print(optimize.format_result(res))
+    return 0 if res.feasible else 1
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes in one line, like every other user error."""
 
@@ -216,6 +240,21 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--out", default="out", help="folder for the MCAP logs")
     f.add_argument("--orchestrations", default="orchestrations")
     f.set_defaults(func=_cmd_flagship)
+    for name, helptext in (("batch", "run a batch of variations of an orchestration; summary CSV and Parquet"),
+                           ("optimize", "minimise a metric over bounded parameters with constraints on others")):
+        s = sub.add_parser(name, help=helptext)
+        s.add_argument("batch" if name == "batch" else "opt", metavar=f"{name.upper()}.json")
+        s.add_argument("-o", "--out", help="output folder (default out/<file name>)")
+        s.add_argument("-j", "--workers", type=int, default=2, help="local worker processes (default 2)")
+        s.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
+        s.add_argument("--no-progress", action="store_true", help="no progress bar")
+        if name == "batch":
+            s.add_argument("--retries", type=int, default=1, help="retries of a run whose worker died (default 1)")
+            s.add_argument("--dry-run", action="store_true", help="list the runs and their keys, run nothing")
+            s.set_defaults(func=_cmd_batch)
+        else:
+            s.add_argument("--output", help="best design as an orchestration JSON (default OUT/best.json)")
+            s.set_defaults(func=_cmd_optimize)
     return p
 
 

@@ -1,0 +1,343 @@
+"""``cosim batch BATCH.json``: a base orchestration, its variations, the metrics of every run.
+
+BATCH.json (paths relative to the file)::
+
+    {"description": "what the batch shows",
+     "orchestration": "quarter_car_parallel_inerter.json",
+     "set":   {"strut.network": "S2", "stop_time": 5},          # applied to every run
+     "cases": [{"name": "S1", "set": {"strut.b": 0}}, ...],     # a list of cases (each a set of values)
+     "grid":  {"strut.b": [0, 6, 20], "track.speed": {"from": 10, "to": 30, "num": 3}},
+     "sample": {"method": "lhs" | "random", "n": 20, "seed": 1, "bounds": {"strut.c": [500, 3000]}},
+     "seeds": [1, 2, 3],                                         # one ISO 8608 road per seed (see track)
+     "track": {"kind": "iso8608", "class": "C"},                 # or "seed_parameter": "rig.seed"
+     "metrics": [{"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a", "window": [1, null]}],
+     "log": "all" | "metrics"}                                   # what each run's MCAP keeps
+
+The runs are the product cases × grid × sample × seeds (each factor optional); later factors
+override earlier ones.  A value's key is a ``--set`` path or an orchestration JSON path (see
+:mod:`cosim.studies.plan`).  The output folder holds ``runs/<key>/`` per run (orchestration,
+road, ``run.mcap``, ``result.json``) and ``summary.csv`` / ``summary.parquet`` built from the
+result files.  A re-run skips runs whose result is ``ok`` (and only recomputes their metrics
+from the log when the metric list changed); failed runs are run again.
+"""
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.studies import metrics as _metrics
+from cosim.studies import plan
+from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
+
+KEYS = {"description", "orchestration", "set", "cases", "grid", "sample", "seeds", "seed_parameter", "track",
+        "metrics", "log"}
+FIXED_COLUMNS = ["index", "case", "seed"]
+TAIL_COLUMNS = ["status", "error", "attempts", "wall_time_s", "run", "log"]
+
+
+@dataclass
+class Batch:
+    path: Path
+    spec: dict
+    base: object  # cosim.orchestration.Orchestration
+    runs: list
+    metrics: list[dict]
+    log_signals: list[str] | None
+    value_keys: list[str] = field(default_factory=list)
+
+    @property
+    def metrics_key(self) -> str:
+        return _metrics.key(self.metrics)
+
+
+@dataclass
+class BatchResult:
+    rows: list[dict]
+    out_dir: Path
+    skipped: int
+    failed: int
+    wall_time: float
+
+    @property
+    def summary_csv(self) -> Path:
+        return self.out_dir / "summary.csv"
+
+
+def _values_object(obj, where: str) -> dict:
+    if not isinstance(obj, dict):
+        raise CosimError(f"{where}: expected an object of {{\"instance.param\": value}}, got {obj!r}")
+    return obj
+
+
+def grid_values(spec, where: str) -> list:
+    """A grid axis: a list of values or {"from", "to", "num"} / {"from", "to", "step"}."""
+    if isinstance(spec, list):
+        if not spec:
+            raise CosimError(f"{where}: expected at least one value")
+        return spec
+    if isinstance(spec, dict) and {"from", "to"} <= set(spec) and set(spec) <= {"from", "to", "num", "step"}:
+        a, b = float(spec["from"]), float(spec["to"])
+        if "num" in spec:
+            return [float(v) for v in np.linspace(a, b, int(spec["num"]))]
+        if "step" in spec and float(spec["step"]) > 0:
+            n = int(np.floor((b - a) / float(spec["step"]) + 1e-9)) + 1
+            return [float(a + i * float(spec["step"])) for i in range(n)]
+    raise CosimError(f"{where}: expected a list of values or {{\"from\", \"to\", \"num\" or \"step\" > 0}}, "
+                     f"got {spec!r}")
+
+
+def sample_values(spec, where: str) -> list[dict]:
+    """Latin hypercube (scipy.stats.qmc) or uniform random samples inside bounds, seeded."""
+    if not isinstance(spec, dict) or not isinstance(spec.get("bounds"), dict) or not spec["bounds"]:
+        raise CosimError(f"{where}: expected {{\"method\": \"lhs\"|\"random\", \"n\", \"seed\", \"bounds\": "
+                         f"{{key: [low, high]}}}}")
+    method, n, seed = spec.get("method", "lhs"), spec.get("n"), int(spec.get("seed", 0))
+    if method not in ("lhs", "random"):
+        raise CosimError(f"{where}.method: {method!r} is not one of lhs, random")
+    if not isinstance(n, int) or n < 1:
+        raise CosimError(f"{where}.n: expected a number of samples ≥ 1, got {n!r}")
+    keys = list(spec["bounds"])
+    lo, hi = [], []
+    for k in keys:
+        b = spec["bounds"][k]
+        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) for x in b) and b[0] < b[1]):
+            raise CosimError(f"{where}.bounds.{k}: expected [low, high] with low < high, got {b!r}")
+        lo.append(float(b[0]))
+        hi.append(float(b[1]))
+    if method == "lhs":
+        from scipy.stats import qmc
+
+        u = qmc.LatinHypercube(d=len(keys), seed=seed).random(n)
+    else:
+        u = np.random.default_rng(seed).uniform(size=(n, len(keys)))
+    x = np.asarray(lo) + u * (np.asarray(hi) - np.asarray(lo))
+    return [{k: float(v) for k, v in zip(keys, row)} for row in x]
+
+
+def load(path) -> Batch:
+    """Read and check BATCH.json; expand it into runs (the base orchestration is validated once)."""
+    path = Path(path)
+    spec = plan.read_json(path, "batch")
+    extra = set(spec) - KEYS
+    if extra:
+        raise CosimError(f"{path}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
+                         f"expected {', '.join(sorted(KEYS))}")
+    if "orchestration" not in spec or not isinstance(spec["orchestration"], str):
+        raise CosimError(f"{path}: orchestration: expected the path of the base orchestration JSON")
+    base = plan.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
+    base_raw = plan.absolute_raw(base)
+
+    common = _values_object(spec.get("set", {}), f"{path}: set")
+    cases = spec.get("cases", [{"name": "", "set": {}}])
+    if not isinstance(cases, list) or not cases:
+        raise CosimError(f"{path}: cases: expected a list of {{\"name\", \"set\"}}")
+    case_list = []
+    for i, c in enumerate(cases):
+        if not isinstance(c, dict) or set(c) - {"name", "set", "description"}:
+            raise CosimError(f"{path}: cases[{i}]: expected {{\"name\": ..., \"set\": {{...}}}}, got {c!r}")
+        case_list.append((str(c.get("name", i)), _values_object(c.get("set", {}), f"{path}: cases[{i}].set")))
+    grid = _values_object(spec.get("grid", {}), f"{path}: grid")
+    axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
+    grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
+    samples = sample_values(spec["sample"], f"{path}: sample") if "sample" in spec else [{}]
+    seeds = spec.get("seeds", [None])
+    if not isinstance(seeds, list) or not seeds or not all(s is None or isinstance(s, int) for s in seeds):
+        raise CosimError(f"{path}: seeds: expected a list of integers")
+    seed_parameter = spec.get("seed_parameter")
+    track_spec = plan.check_track_spec(spec.get("track"), f"{path}: track")
+    if seeds != [None] and track_spec is None and not seed_parameter:
+        raise CosimError(f"{path}: seeds: a seed needs a road generator (\"track\": {{\"kind\": \"iso8608\"}}) "
+                         f"or a \"seed_parameter\" (e.g. \"rig.seed\")")
+
+    keys = list(dict.fromkeys([*common, *(k for _, s in case_list for k in s), *axes,
+                               *(samples[0] if samples else {}), *([seed_parameter] if seed_parameter else [])]))
+    for k in keys:
+        plan.check_key(k, base, f"{path}")
+
+    metric_specs = spec.get("metrics", [])
+    if not isinstance(metric_specs, list):
+        raise CosimError(f"{path}: metrics: expected a list of metric specs")
+    for i, m in enumerate(metric_specs):
+        _metrics.check(m, f"{path}: metrics[{i}]")
+        for s in _metrics.signals(m):
+            check_signal(s, base, f"{path}: metrics[{i}].signal")
+    names = [m["name"] for m in metric_specs]
+    if len(set(names)) != len(names):
+        raise CosimError(f"{path}: metrics: names must be unique, got {names}")
+    log_mode = spec.get("log", "all")
+    if log_mode not in ("all", "metrics"):
+        raise CosimError(f"{path}: log: {log_mode!r} is not one of all, metrics")
+    log_signals = sorted({s for m in metric_specs for s in _metrics.signals(m)}) if log_mode == "metrics" else None
+
+    runs = []
+    for (case, cset), point, sample, seed in itertools.product(case_list, grid_points, samples, seeds):
+        values = {**common, **cset, **point, **sample}
+        runs.append(plan.make_run(len(runs), case, values, seed, base_raw, track_spec, seed_parameter, str(path)))
+    vkeys = [k for k in keys if any(k in r.values for r in runs)]
+    return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys)
+
+
+def check_signal(signal: str, base, where: str) -> None:
+    """A metric's signal must be ``instance.variable`` of the base orchestration (or master.*)."""
+    inst, _, var = signal.partition(".")
+    if inst == "master":
+        return
+    if inst not in base.instances:
+        raise CosimError(f"{where}: {signal!r}: no instance {inst!r}; instances are {', '.join(base.instances)}")
+    if var not in base.fmus[inst].variables:
+        raise CosimError(f"{where}: {signal!r}: {inst!r} has no variable {var!r}; its outputs are "
+                         f"{', '.join(base.fmus[inst].names('output'))}")
+
+
+def make_runner(workers: int = 2, scheduler=None, retries: int = 1, log_dir=None):
+    from cosim.studies.runners import DaskRunner, LocalRunner
+
+    if scheduler is not None:
+        return DaskRunner(scheduler, retries=retries)
+    return LocalRunner(workers, retries=retries, log_dir=log_dir)
+
+
+def finished_row(run_dir: Path, metrics_key: str, specs: list[dict]) -> dict | None:
+    """The stored row of a finished run (metrics recomputed from its log if the list changed), or None."""
+    p = run_dir / RESULT
+    if not p.exists():
+        return None
+    try:
+        row = json.loads(p.read_text())
+    except (json.JSONDecodeError, OSError):
+        return None
+    if row.get("status") != "ok":
+        return None
+    if row.get("metrics_key") != metrics_key:
+        log = run_dir / "run.mcap"
+        if not log.exists():
+            return None
+        try:
+            row["metrics"] = compute_metrics(log, specs)
+        except CosimError:
+            return None
+        row["metrics_key"] = metrics_key
+        write_json_durably(p, row)
+    return row
+
+
+def execute(runs, payloads, runner, progress: bool = True, desc: str = "runs"):
+    """Run the payloads not finished yet through ``runner``; returns (rows in order, skipped)."""
+    from tqdm import tqdm
+
+    rows, todo = [None] * len(runs), []
+    for i, p in enumerate(payloads):
+        row = finished_row(Path(p["run_dir"]), p["metrics_key"], p["metrics"])
+        if row is not None:
+            row.update(index=p["index"], case=p["case"], values=p["values"], seed=p["seed"])
+            rows[i] = row
+        else:
+            todo.append(i)
+    failed = [0]
+    bar = tqdm(total=len(runs), initial=len(runs) - len(todo), desc=desc, unit="run", file=sys.stderr,
+               disable=not progress, dynamic_ncols=True)
+
+    def on_row(row):
+        failed[0] += row["status"] != "ok"
+        bar.set_postfix(failed=failed[0], refresh=False)
+        bar.update(1)
+
+    try:
+        new = runner.map([payloads[i] for i in todo], on_row)
+    finally:
+        bar.close()
+    for i, row in zip(todo, new):
+        rows[i] = row
+    return rows, len(runs) - len(todo)
+
+
+def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: int = 1,
+        progress: bool = True) -> BatchResult:
+    """Run every unfinished run of ``batch``; write the summary; return the rows."""
+    out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "batch.json").write_text(json.dumps(batch.spec, indent=2))
+    mk = batch.metrics_key
+    payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
+    t0 = time.perf_counter()
+    runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
+    rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
+    result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0)
+    write_summary(result, batch.value_keys, [m["name"] for m in batch.metrics])
+    return result
+
+
+def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base: Path | None = None):
+    """Summary columns and records: index, case, seed, values, metrics, status, error, attempts, wall, key, log."""
+    cols = FIXED_COLUMNS + value_keys + metric_names + TAIL_COLUMNS
+    recs = []
+    for r in rows:
+        log = r.get("log")
+        if log and base is not None:
+            try:
+                log = str(Path(log).resolve().relative_to(base.resolve()))
+            except ValueError:
+                pass
+        rec = {"index": r["index"], "case": r["case"], "seed": r["seed"]}
+        rec.update({k: r["values"].get(k) for k in value_keys})
+        rec.update({m: r["metrics"].get(m) for m in metric_names})
+        rec.update(status=r["status"], error=r["error"], attempts=r["attempts"], wall_time_s=r["wall_time_s"],
+                   run=r["run"], log=log)
+        recs.append(rec)
+    return cols, recs
+
+
+def write_summary(result: BatchResult, value_keys: list[str], metric_names: list[str]) -> None:
+    """``summary.csv`` and ``summary.parquet`` (pyarrow) from the rows, in run order."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols, recs = table(result.rows, value_keys, metric_names, result.out_dir)
+    tmp = result.out_dir / ".summary.csv.tmp"
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for rec in recs:
+            w.writerow({k: ("" if v is None else v) for k, v in rec.items()})
+    tmp.replace(result.out_dir / "summary.csv")
+    arrays = {}
+    for c in cols:
+        vals = [rec[c] for rec in recs]
+        try:
+            arrays[c] = pa.array(vals)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types across cases: keep them as text
+            arrays[c] = pa.array([None if v is None else str(v) for v in vals])
+    pq.write_table(pa.table(arrays), result.out_dir / "summary.parquet")
+
+
+def format_summary(result: BatchResult, value_keys: list[str], metric_names: list[str], limit: int = 40) -> str:
+    """Plain-text table of the summary (the first ``limit`` runs) and the totals."""
+    cols, recs = table(result.rows, value_keys, metric_names)
+    show = ["index", "case", "seed", *value_keys, *metric_names, "status", "wall_time_s"]
+    show = [c for c in show if any(rec[c] not in (None, "") for rec in recs)]
+
+    def fmt(v):
+        if v is None:
+            return "–"
+        return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    widths = {c: max(len(c), *(len(fmt(rec[c])) for rec in recs[:limit])) for c in show}
+    lines = ["  ".join(c.rjust(widths[c]) for c in show)]
+    for rec in recs[:limit]:
+        lines.append("  ".join(fmt(rec[c]).rjust(widths[c]) for c in show))
+    if len(recs) > limit:
+        lines.append(f"... {len(recs) - limit} more runs in {result.out_dir / 'summary.csv'}")
+    for rec in recs:
+        if rec["status"] != "ok":
+            lines.append(f"run {rec['index']} ({rec['case'] or rec['run']}) failed: {rec['error']}")
+    lines.append(f"{len(recs)} runs ({result.skipped} already finished, {result.failed} failed) in "
+                 f"{result.wall_time:.1f} s; summary: {result.out_dir / 'summary.csv'} and summary.parquet")
+    return "\n".join(lines)

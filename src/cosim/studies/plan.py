@@ -1,0 +1,198 @@
+"""From a study file to the list of runs: each run's values, its orchestration and its hash.
+
+A run is the base orchestration with *values* applied.  A value's key is either a ``--set``
+path ``instance.param`` or, when its first part is a top-level orchestration key rather than an
+instance, a path into the orchestration JSON (``track.speed``, ``stop_time``, ``step_size``,
+``algorithm.name``, ``sources.force_step.value``, ``track.file``...).  A run may also get a seed:
+an ISO 8608 road generated for it (``track`` generator) or a seed parameter (``seed_parameter``).
+
+Each run's key is a hash of everything that defines it: the orchestration after the values are
+applied, with every file it names (track, ``.fmu``) replaced by a hash of its content, the
+source key of each built-in FMU (:func:`cosim.fmubuild.source_key`), the track generator and
+seed, and the cosim version.  Moving the folders does not change it; editing an FMU's source does.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cosim
+from cosim import fmubuild
+from cosim import orchestration as _orch
+from cosim.errors import CosimError
+
+TOP_LEVEL = ("start_time", "stop_time", "step_size", "algorithm", "track", "log", "sources", "description")
+TRACK_KEYS = {"kind", "class", "G", "ds", "n_min", "n_max", "waviness", "seed"}
+_file_hashes: dict[Path, str] = {}
+
+
+@dataclass
+class Run:
+    """One run of a study: what distinguishes it and what it needs."""
+
+    index: int
+    case: str
+    values: dict  # key -> value (the run's own --set / JSON-path values, case and grid included)
+    seed: int | None
+    raw: dict  # orchestration JSON with the JSON-path values applied and absolute file paths
+    sets: list[str]  # "instance.param=value" for cosim.run.simulate
+    track: dict | None  # ISO 8608 generator (seed included) or None
+    key: str = ""
+    extra: dict = field(default_factory=dict)
+
+    def payload(self, run_dir: Path, metrics: list[dict], metrics_key: str, log_signals) -> dict:
+        """Everything a worker process needs (JSON-serialisable; no shared state)."""
+        raw = copy.deepcopy(self.raw)
+        if log_signals is not None:
+            raw["log"] = dict(raw.get("log", {}), signals=list(log_signals))
+        return {"run": self.key, "index": self.index, "case": self.case, "values": self.values,
+                "seed": self.seed, "run_dir": str(run_dir), "orchestration": raw, "sets": self.sets,
+                "track": self.track, "metrics": metrics, "metrics_key": metrics_key}
+
+
+def read_json(path: Path, what: str) -> dict:
+    """A study file as a dict, or a one-line error naming it."""
+    if not path.exists():
+        raise CosimError(f"{what} file {path} does not exist")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    if not isinstance(data, dict):
+        raise CosimError(f"{path}: expected a JSON object at the top level")
+    return data
+
+
+def load_base(path: Path, where: str) -> _orch.Orchestration:
+    """The base orchestration, loaded and validated once (builds missing built-in FMUs)."""
+    try:
+        return _orch.load(path)
+    except CosimError as e:
+        raise CosimError(f"{where}: {e}") from None
+
+
+def absolute_raw(orch: _orch.Orchestration) -> dict:
+    """The orchestration JSON with its track file and ``.fmu`` paths made absolute."""
+    raw = copy.deepcopy(orch.raw)
+    if raw.get("track", {}).get("file"):
+        raw["track"]["file"] = str(_orch.track_file(orch).resolve())
+    for name, spec in raw["instances"].items():
+        if spec["fmu"].endswith(".fmu"):
+            spec["fmu"] = str(_orch.fmu_path(orch, name).resolve())
+    return raw
+
+
+def is_json_path(key: str, raw: dict) -> bool:
+    head = key.split(".", 1)[0]
+    return head not in raw["instances"] and head in TOP_LEVEL
+
+
+def check_key(key: str, base: _orch.Orchestration, where: str) -> None:
+    """A value's key must name an instance parameter or a top-level orchestration entry."""
+    if not isinstance(key, str) or "." not in key and key not in TOP_LEVEL:
+        raise CosimError(f"{where}: {key!r}: expected INSTANCE.PARAM or an orchestration key "
+                         f"({', '.join(TOP_LEVEL)})")
+    if is_json_path(key, base.raw):
+        return
+    inst, param = key.split(".", 1)
+    if inst not in base.instances:
+        raise CosimError(f"{where}: {key!r}: no instance {inst!r}; instances are {', '.join(base.instances)} "
+                         f"(or an orchestration key: {', '.join(TOP_LEVEL)})")
+    info = base.fmus[inst]
+    params = [n for n, v in info.variables.items() if v.causality == "parameter" and v.variability != "constant"]
+    if param not in params:
+        raise CosimError(f"{where}: {key!r}: {inst!r} has no parameter {param!r}; its parameters are "
+                         f"{', '.join(params)}")
+
+
+def set_json_path(raw: dict, key: str, value, where: str) -> None:
+    parts = key.split(".")
+    if parts[0] == "algorithm" and isinstance(raw.get("algorithm"), str):
+        raw["algorithm"] = {"name": raw["algorithm"]}
+    node = raw
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise CosimError(f"{where}: {key!r}: {p!r} is not an object in the orchestration")
+    node[parts[-1]] = value
+
+
+def set_string(key: str, value) -> str:
+    """``--set`` text whose parsed value has the JSON value's type (6 → int, 6.0 → float)."""
+    if isinstance(value, bool):
+        return f"{key}={'true' if value else 'false'}"
+    if isinstance(value, float):
+        return f"{key}={value!r}"
+    return f"{key}={value}"
+
+
+def _file_hash(path: Path) -> str:
+    path = Path(path)
+    if path not in _file_hashes:
+        _file_hashes[path] = "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()
+    return _file_hashes[path]
+
+
+def run_key(raw: dict, sets: list[str], track: dict | None) -> str:
+    """Hash of a run's full configuration (file contents and FMU sources, not their paths)."""
+    hashed = copy.deepcopy(raw)
+    if track is None and hashed.get("track", {}).get("file"):
+        hashed["track"]["file"] = _file_hash(hashed["track"]["file"])
+    elif track is not None:
+        hashed["track"]["file"] = "generated"
+    fmus = {}
+    for name, spec in hashed["instances"].items():
+        ref = spec["fmu"]
+        if ref.endswith(".fmu"):
+            spec["fmu"] = fmus[name] = _file_hash(ref)
+        else:
+            fmus[name] = fmubuild.source_key(ref) if ref in fmubuild.BUILTINS else ref
+    text = json.dumps({"format": 1, "cosim": cosim.__version__, "orchestration": hashed, "sets": sorted(sets),
+                       "track_generator": track, "fmus": fmus}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def make_run(index: int, case: str, values: dict, seed, base_raw: dict, track_spec: dict | None,
+             seed_parameter: str | None, where: str) -> Run:
+    """Apply ``values`` (and the seed) to the base orchestration; hash the result."""
+    raw = copy.deepcopy(base_raw)
+    sets = []
+    values = dict(values)
+    if seed is not None and seed_parameter:
+        values[seed_parameter] = seed
+    for k, v in values.items():
+        if is_json_path(k, raw):
+            set_json_path(raw, k, v, where)
+        else:
+            sets.append(set_string(k, v))
+    track = None
+    if track_spec is not None:
+        if not raw.get("track"):
+            raise CosimError(f"{where}: track: the base orchestration has no track to generate a road for")
+        track = dict(track_spec)
+        if seed is not None and not seed_parameter:
+            track["seed"] = seed
+        start = float(raw.get("start_time", 0.0))
+        offsets = [float(i.get("offset", 0.0)) for i in raw["track"].get("inputs", [])]
+        track["length"] = (float(raw["track"]["speed"]) * (float(raw["stop_time"]) - start)
+                           + float(raw["track"].get("start_distance", 0.0)) + max(offsets + [0.0]) + 1.0)
+    run = Run(index, case, values, seed, raw, sets, track)
+    run.key = run_key(raw, sets, track)
+    return run
+
+
+def check_track_spec(spec, where: str) -> dict | None:
+    if spec is None:
+        return None
+    if not isinstance(spec, dict):
+        raise CosimError(f"{where}: expected an object such as {{\"kind\": \"iso8608\", \"class\": \"C\"}}")
+    extra = set(spec) - TRACK_KEYS
+    if extra:
+        raise CosimError(f"{where}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
+                         f"expected {', '.join(sorted(TRACK_KEYS))}")
+    if spec.get("kind", "iso8608") != "iso8608":
+        raise CosimError(f"{where}.kind: {spec['kind']!r}: only 'iso8608' roads are generated per run")
+    return dict(spec, kind="iso8608")

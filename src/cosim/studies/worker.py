@@ -1,0 +1,112 @@
+"""One run in a worker process: write its orchestration (and road), simulate, compute the metrics,
+and write the result row durably (``result.json``, atomic rename after fsync).
+
+``python -m cosim.studies.worker`` serves runs: one JSON payload per line on stdin, one result row
+per line back on the protocol pipe (stdout at start; the real stdout is then sent to stderr so an
+FMU that prints cannot corrupt it).  ``--one`` serves a single payload and exits.  The process
+leaves with ``os._exit`` (see :func:`cosim.cli.entry`).
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+RESULT = "result.json"
+MARKER = "worker.json"
+
+
+def write_json_durably(path: Path, data: dict) -> None:
+    """Write ``data`` so that ``path`` holds either the old or the whole new content."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=1, default=str)
+        f.flush()
+        os.fsync(f.fileno())
+    tmp.replace(path)
+    try:
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError:
+        pass
+
+
+def row_of(payload: dict, status: str, error: str | None, metrics: dict, wall: float, attempt: int,
+           log: str | None) -> dict:
+    return {"run": payload["run"], "index": payload["index"], "case": payload["case"],
+            "values": payload["values"], "seed": payload["seed"], "status": status, "error": error,
+            "metrics": metrics, "metrics_key": payload["metrics_key"], "wall_time_s": wall,
+            "attempts": attempt, "log": log}
+
+
+def compute_metrics(log_path, specs: list[dict]) -> dict:
+    from cosim.log import read
+    from cosim.studies import metrics as _metrics
+
+    wanted = sorted({s for spec in specs for s in _metrics.signals(spec)})
+    log = read(log_path, signals=wanted or None)
+    return {spec["name"]: _metrics.evaluate(spec, log) for spec in specs}
+
+
+def execute(payload: dict, attempt: int = 1) -> dict:
+    """Run one payload in this process; return (and write) its result row."""
+    from cosim import track as _track
+    from cosim.errors import CosimError
+    from cosim.run import simulate
+
+    run_dir = Path(payload["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_json_durably(run_dir / MARKER, {"pid": os.getpid(), "attempt": attempt, "started": time.time()})
+    t0 = time.perf_counter()
+    log_path = run_dir / "run.mcap"
+    metrics, error, status = {}, None, "ok"
+    try:
+        raw = dict(payload["orchestration"])
+        gen = payload.get("track")
+        if gen:
+            args = {k: v for k, v in gen.items() if k not in ("kind", "class", "length")}
+            road = _track.iso8608(gen.get("class", "C"), length=gen["length"], **args)
+            path = road.write(run_dir / "track.csv", f"ISO 8608 road for batch run {payload['run']}", gen)
+            raw["track"] = dict(raw["track"], file=str(Path(path).resolve()))
+        orch_path = run_dir / "orchestration.json"
+        orch_path.write_text(json.dumps(raw, indent=2))
+        simulate(orch_path, output=log_path, sets=payload["sets"])
+        metrics = compute_metrics(log_path, payload["metrics"])
+    except CosimError as e:
+        status, error = "failed", str(e)
+    except Exception as e:  # an FMU or library failure: recorded, the batch goes on
+        status, error = "failed", f"{type(e).__name__}: {e}"
+        traceback.print_exc(file=sys.stderr)
+    row = row_of(payload, status, error, metrics, time.perf_counter() - t0, attempt,
+                 str(log_path) if log_path.exists() else None)
+    write_json_durably(run_dir / RESULT, row)
+    return row
+
+
+def serve(one: bool = False) -> None:
+    proto = os.fdopen(os.dup(1), "w", buffering=1)
+    os.dup2(2, 1)  # anything printed by FMUs or libraries goes to stderr
+    sys.stdout = sys.stderr
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        msg = json.loads(line)
+        row = execute(msg["payload"], msg.get("attempt", 1))
+        proto.write(json.dumps(row, default=str) + "\n")
+        proto.flush()
+        if one:
+            break
+    proto.close()
+
+
+if __name__ == "__main__":
+    serve(one="--one" in sys.argv)
+    sys.stderr.flush()
+    os._exit(0)
