@@ -1,0 +1,288 @@
+"""``cosim optimize OPT.json``: minimise a metric over bounded parameters, with constraints on others.
+
+OPT.json (paths relative to the file)::
+
+    {"description": "what is optimised and why",
+     "orchestration": "quarter_car_parallel_inerter.json",
+     "set": {"algorithm.name": "implicit"},                   # applied to every evaluation
+     "parameters": {"strut.b": [0, 20], "strut.c": [500, 4000]},   # bounds of the design variables
+     "objective": {"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a"},
+     "constraints": [{"name": "peak_defl", "fn": "peak", "signal": "strut.deflection", "max": 0.11},
+                     {"name": "rms_load", "fn": "rms", "signal": "tyre.load", "max_relative": 1.1}],
+     "track": {"kind": "iso8608", "class": "C"}, "seed": 1,   # optional generated road
+     "optimizer": {"maxiter": 20, "popsize": 8, "seed": 1, "tol": 0.01}}
+
+Constraints bound a metric by ``max`` / ``min`` or relative to the default design (the base
+orchestration with ``set``): ``max_relative`` / ``min_relative`` (e.g. 003: RMS acceleration
+≤ 1.1 × default).  The optimiser is scipy's differential evolution; each generation's designs
+are one batch through the local or Dask runner (``workers=`` map), every evaluation a logged,
+resumable run in ``OUT/runs``.  An infeasible design scores above the default design's
+objective, more the more it violates; a failed run scores 100 × that.  Progress goes to
+``OUT/progress.jsonl``; the best feasible design is written as a runnable orchestration.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.studies import batch as _batch
+from cosim.studies import metrics as _metrics
+from cosim.studies import plan
+
+KEYS = {"description", "orchestration", "set", "parameters", "objective", "constraints", "track", "seed",
+        "optimizer", "log"}
+BOUND_KEYS = ("max", "min", "max_relative", "min_relative")
+OPTIMIZER_KEYS = {"maxiter", "popsize", "seed", "tol", "atol", "mutation", "recombination", "init"}
+
+
+@dataclass
+class Study:
+    path: Path
+    spec: dict
+    base: object
+    base_raw: dict
+    common: dict
+    bounds: dict  # key -> (low, high)
+    objective: dict
+    constraints: list[dict]
+    track: dict | None
+    seed: int | None
+    optimizer: dict
+
+    @property
+    def metric_specs(self) -> list[dict]:
+        strip = lambda c: {k: v for k, v in c.items() if k not in BOUND_KEYS}  # noqa: E731
+        return [self.objective, *(strip(c) for c in self.constraints)]
+
+
+@dataclass
+class OptimizeResult:
+    best_values: dict
+    best_metrics: dict
+    feasible: bool
+    default_metrics: dict
+    evaluations: int
+    generations: int
+    out_dir: Path
+    output: Path | None
+    wall_time: float
+    message: str
+
+
+def load(path) -> Study:
+    path = Path(path)
+    spec = plan.read_json(path, "optimisation")
+    extra = set(spec) - KEYS
+    if extra:
+        raise CosimError(f"{path}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
+                         f"expected {', '.join(sorted(KEYS))}")
+    if not isinstance(spec.get("orchestration"), str):
+        raise CosimError(f"{path}: orchestration: expected the path of the base orchestration JSON")
+    base = plan.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
+    common = spec.get("set", {})
+    if not isinstance(common, dict):
+        raise CosimError(f"{path}: set: expected an object of {{\"instance.param\": value}}")
+    params = spec.get("parameters")
+    if not isinstance(params, dict) or not params:
+        raise CosimError(f"{path}: parameters: expected {{\"instance.param\": [low, high], ...}}")
+    bounds = {}
+    for k, b in params.items():
+        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) for x in b) and b[0] < b[1]):
+            raise CosimError(f"{path}: parameters.{k}: expected [low, high] with low < high, got {b!r}")
+        bounds[k] = (float(b[0]), float(b[1]))
+    for k in [*common, *bounds]:
+        plan.check_key(k, base, str(path))
+    if "objective" not in spec:
+        raise CosimError(f"{path}: objective: expected a metric spec {{\"name\", \"fn\", \"signal\"}}")
+    objective = _metrics.check(spec["objective"], f"{path}: objective")
+    constraints = spec.get("constraints", [])
+    if not isinstance(constraints, list):
+        raise CosimError(f"{path}: constraints: expected a list")
+    for i, c in enumerate(constraints):
+        where = f"{path}: constraints[{i}]"
+        if not isinstance(c, dict):
+            raise CosimError(f"{where}: expected a metric spec with a bound ({', '.join(BOUND_KEYS)})")
+        given = [k for k in BOUND_KEYS if k in c]
+        if not given or not all(isinstance(c[k], (int, float)) for k in given):
+            raise CosimError(f"{where}: expected a numeric bound: one or more of {', '.join(BOUND_KEYS)}")
+        _metrics.check({k: v for k, v in c.items() if k not in BOUND_KEYS}, where)
+    names = [objective["name"], *(c["name"] for c in constraints)]
+    if len(set(names)) != len(names):
+        raise CosimError(f"{path}: objective and constraint names must be unique, got {names}")
+    for i, m in enumerate([objective, *constraints]):
+        for s in _metrics.signals(m):
+            _batch.check_signal(s, base, f"{path}: {'objective' if i == 0 else f'constraints[{i - 1}]'}.signal")
+    opt = spec.get("optimizer", {})
+    if not isinstance(opt, dict) or set(opt) - OPTIMIZER_KEYS:
+        raise CosimError(f"{path}: optimizer: expected an object with keys among {', '.join(sorted(OPTIMIZER_KEYS))}")
+    seed = spec.get("seed")
+    if seed is not None and not isinstance(seed, int):
+        raise CosimError(f"{path}: seed: expected an integer")
+    return Study(path, spec, base, plan.absolute_raw(base), common, bounds, objective, constraints,
+                 plan.check_track_spec(spec.get("track"), f"{path}: track"), seed, opt)
+
+
+def violation(study: Study, metrics: dict, default: dict) -> float:
+    """Sum of relative constraint violations (0 when feasible)."""
+    v = 0.0
+    for c in study.constraints:
+        g = metrics.get(c["name"])
+        if g is None or not np.isfinite(g):
+            return float("inf")
+        for kind in BOUND_KEYS:
+            if kind not in c:
+                continue
+            limit = float(c[kind]) * (default[c["name"]] if kind.endswith("_relative") else 1.0)
+            scale = max(abs(limit), 1e-300)
+            excess = (g - limit) if kind.startswith("max") else (limit - g)
+            v += max(0.0, excess / scale)
+    return v
+
+
+class Evaluator:
+    """The ``workers=`` map of differential evolution: one batch of runs per generation."""
+
+    def __init__(self, study: Study, runner, out: Path, progress: bool):
+        self.study, self.runner, self.out, self.progress = study, runner, out, progress
+        self.specs = study.metric_specs
+        self.mkey = _metrics.key(self.specs)
+        self.log_signals = sorted({s for m in self.specs for s in _metrics.signals(m)})
+        self.keys = list(study.bounds)
+        self.default: dict = {}
+        self.records: list[dict] = []
+        self.generation = 0
+
+    def rows(self, designs: list[dict], desc: str) -> list[dict]:
+        runs = [plan.make_run(len(self.records) + i, desc, {**self.study.common, **d}, self.study.seed,
+                              self.study.base_raw, self.study.track, None, str(self.study.path))
+                for i, d in enumerate(designs)]
+        payloads = [r.payload((self.out / "runs" / r.key).resolve(), self.specs, self.mkey, self.log_signals)
+                    for r in runs]
+        rows, _ = _batch.execute(runs, payloads, self.runner, self.progress, desc=desc)
+        return rows
+
+    def score(self, row: dict) -> float:
+        f0 = abs(self.default.get(self.study.objective["name"], 1.0)) or 1.0
+        if row["status"] != "ok":
+            return 100.0 * f0 + abs(self.default.get(self.study.objective["name"], 0.0))
+        f = row["metrics"][self.study.objective["name"]]
+        v = violation(self.study, row["metrics"], self.default)
+        if v == 0.0:
+            return f
+        return max(f, self.default[self.study.objective["name"]]) + f0 * (1.0 + 10.0 * min(v, 1e6))
+
+    def __call__(self, _func, population):
+        designs = [{k: float(x) for k, x in zip(self.keys, xs)} for xs in population]
+        rows = self.rows(designs, f"generation {self.generation}")
+        scores = [self.score(r) for r in rows]
+        for d, r, s in zip(designs, rows, scores):
+            self.records.append({"generation": self.generation, "values": d, "status": r["status"],
+                                 "error": r["error"], "metrics": r["metrics"], "score": s,
+                                 "feasible": r["status"] == "ok" and violation(self.study, r["metrics"],
+                                                                                self.default) == 0.0,
+                                 "run": r["run"]})
+        self.generation += 1
+        return scores
+
+    def best(self) -> dict | None:
+        feasible = [r for r in self.records if r["feasible"]]
+        pool = feasible or [r for r in self.records if r["status"] == "ok"]
+        return min(pool, key=lambda r: r["score"]) if pool else None
+
+
+def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Path:
+    """The base orchestration with ``values`` applied, paths relative to ``output``'s folder."""
+    raw = copy.deepcopy(study.base_raw)
+    for k, v in values.items():
+        if plan.is_json_path(k, raw):
+            plan.set_json_path(raw, k, v, str(study.path))
+        else:
+            inst, param = k.split(".", 1)
+            raw["instances"][inst].setdefault("parameters", {})[param] = v
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    here = output.parent.resolve()
+    if raw.get("track", {}).get("file"):
+        raw["track"]["file"] = os.path.relpath(raw["track"]["file"], here)
+    for spec in raw["instances"].values():
+        if spec["fmu"].endswith(".fmu"):
+            spec["fmu"] = os.path.relpath(spec["fmu"], here)
+    shown = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in values.items())
+    got = ", ".join(f"{k} = {v:.6g}" for k, v in metrics.items())
+    raw["description"] = (f"Best design found by cosim optimize {study.path.name} ({study.spec.get('description', '')}"
+                          f"): {shown}; metrics {got}. Base: {study.base.description}")
+    if study.track is not None:
+        raw["description"] += (f" The optimisation ran on a generated ISO 8608 road (seed {study.seed}); this file "
+                               f"keeps the base track.")
+    output.write_text(json.dumps(raw, indent=2) + "\n")
+    return output
+
+
+def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: bool = True,
+        output=None) -> OptimizeResult:
+    """Run the optimisation; write ``progress.jsonl`` and the best design; return the result."""
+    from scipy.optimize import differential_evolution
+
+    out = Path(out_dir) if out_dir else Path("out") / study.path.stem
+    out.mkdir(parents=True, exist_ok=True)
+    runner = _batch.make_runner(workers, scheduler, log_dir=out / "workers")
+    ev = Evaluator(study, runner, out, progress)
+    t0 = time.perf_counter()
+    default_row = ev.rows([{}], "default design")[0]
+    if default_row["status"] != "ok":
+        raise CosimError(f"{study.path}: the default design failed: {default_row['error']}")
+    ev.default = default_row["metrics"]
+    log = open(out / "progress.jsonl", "w")
+
+    def note(text, record):
+        print(text, file=sys.stderr, flush=True)
+        log.write(json.dumps(record, default=str) + "\n")
+        log.flush()
+        os.fsync(log.fileno())
+
+    note(f"default design: " + ", ".join(f"{k} = {v:.6g}" for k, v in ev.default.items()),
+         {"default": ev.default})
+
+    def callback(intermediate_result=None, *args):
+        b = ev.best()
+        if b is not None:
+            note(f"generation {ev.generation - 1}: best {study.objective['name']} = "
+                 f"{b['metrics'][study.objective['name']]:.6g} ({'feasible' if b['feasible'] else 'infeasible'}) at "
+                 + ", ".join(f"{k} = {v:.6g}" for k, v in b["values"].items()),
+                 {"generation": ev.generation - 1, "evaluations": len(ev.records), "best": b})
+
+    o = study.optimizer
+    res = differential_evolution(lambda x: float("nan"), list(study.bounds.values()), workers=ev,
+                                 updating="deferred", polish=False, maxiter=int(o.get("maxiter", 20)),
+                                 popsize=int(o.get("popsize", 8)), seed=o.get("seed", 1), tol=float(o.get("tol", 0.01)),
+                                 atol=float(o.get("atol", 0.0)), mutation=o.get("mutation", (0.5, 1.0)),
+                                 recombination=float(o.get("recombination", 0.7)), init=o.get("init", "latinhypercube"),
+                                 callback=callback)
+    log.close()
+    b = ev.best()
+    if b is None:
+        raise CosimError(f"{study.path}: every evaluation failed; see {out / 'runs'}")
+    path = write_design(study, {**study.common, **b["values"]}, b["metrics"],
+                        Path(output) if output else out / "best.json")
+    return OptimizeResult(b["values"], b["metrics"], b["feasible"], ev.default, len(ev.records) + 1, ev.generation,
+                          out, path, time.perf_counter() - t0, str(res.message))
+
+
+def format_result(res: OptimizeResult) -> str:
+    lines = [f"{'':24s} {'default':>12s} {'best':>12s}"]
+    for k, v in res.best_metrics.items():
+        lines.append(f"{k:24s} {res.default_metrics.get(k, float('nan')):12.6g} {v:12.6g}")
+    for k, v in res.best_values.items():
+        lines.append(f"{k:24s} {'':>12s} {v:12.6g}")
+    lines.append(f"{'feasible' if res.feasible else 'NO feasible design found'}; {res.evaluations} runs in "
+                 f"{res.generations} generations, {res.wall_time:.1f} s ({res.message})")
+    lines.append(f"best design: {res.output} (cosim run {res.output})")
+    return "\n".join(lines)

@@ -1,0 +1,196 @@
+"""cosim batch: metrics against the monolithic quarter car, resume, failures, a killed worker,
+and the local runner against a Dask LocalCluster."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import reference
+from conftest import ORCH, cosim_cli
+from cosim.log import read
+
+MS, MU, K, KT = 317.5, 45.4, 22000.0, 192000.0
+
+
+def write_batch(tmp_path, **spec) -> Path:
+    spec.setdefault("orchestration", str(ORCH / "quarter_car_parallel_inerter.json"))
+    p = tmp_path / "batch.json"
+    p.write_text(json.dumps(spec))
+    return p
+
+
+METRICS = [{"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a"},
+           {"name": "peak_defl", "fn": "peak", "signal": "strut.deflection"},
+           {"name": "rms_acc_late", "fn": "rms", "signal": "body.top.z.a", "window": [0.5, None]}]
+
+
+def results(out: Path) -> dict:
+    return {p.parent.name: p.read_bytes() for p in (out / "runs").glob("*/result.json")}
+
+
+def test_sweep_matches_monolithic_and_resumes(tmp_path, built_fmus):
+    spec = dict(set={"stop_time": 2.0}, cases=[{"name": "soft", "set": {"strut.c": 1000.0}},
+                                               {"name": "firm", "set": {"strut.c": 2500.0}}],
+                grid={"strut.b": [0.0, 6.0]}, metrics=METRICS, log="metrics")
+    batch = write_batch(tmp_path, **spec)
+    out = tmp_path / "out"
+    r = cosim_cli("batch", batch, "-o", out, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(out / "summary.parquet").to_pylist()
+    assert [(x["case"], x["strut.b"]) for x in rows] == [("soft", 0.0), ("soft", 6.0), ("firm", 0.0), ("firm", 6.0)]
+    t = np.arange(0.0, 2.0 + 5e-4, 1e-3)
+    for x in rows:
+        assert x["status"] == "ok" and x["attempts"] == 1
+        acc, defl = reference.parallel(MS, MU, K, x["strut.c"], x["strut.b"], KT, 0.1, t)
+        assert abs(x["rms_acc"] - np.sqrt(np.mean(acc ** 2))) / np.sqrt(np.mean(acc ** 2)) < 2e-3
+        assert abs(x["peak_defl"] - np.abs(defl).max()) / np.abs(defl).max() < 2e-3
+        late = acc[t >= 0.5]
+        assert abs(x["rms_acc_late"] - np.sqrt(np.mean(late ** 2))) / np.sqrt(np.mean(late ** 2)) < 5e-3
+        assert (out / x["log"]).exists()
+    csv_lines = (out / "summary.csv").read_text().splitlines()
+    assert len(csv_lines) == 5 and "rms_acc" in csv_lines[0]
+
+    before = results(out)
+    r = cosim_cli("batch", batch, "-o", out, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "4 already finished" in r.stdout
+    assert results(out) == before  # nothing re-run or rewritten
+
+    # a new metric on the same runs: computed from the logs, the runs themselves are not repeated
+    spec["metrics"] = METRICS + [{"name": "rms_defl", "fn": "rms", "signal": "strut.deflection"}]
+    write_batch(tmp_path, **spec)
+    r = cosim_cli("batch", batch, "-o", out, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "4 already finished" in r.stdout
+    rows2 = pq.read_table(out / "summary.parquet").to_pylist()
+    for a, b in zip(rows, rows2):
+        assert b["wall_time_s"] == a["wall_time_s"] and b["rms_acc"] == a["rms_acc"]
+        d = read(out / b["log"])["strut.deflection"]
+        assert b["rms_defl"] == pytest.approx(np.sqrt(np.mean(d ** 2)), rel=1e-12)
+
+
+def test_run_key_follows_fmu_sources(tmp_path, monkeypatch):
+    from cosim.studies import plan
+
+    raw = json.loads((ORCH / "quarter_car_passive.json").read_text())
+    raw["track"]["file"] = str(ORCH / "tracks" / "step_0p1m.csv")
+    key = plan.run_key(raw, ["strut.c=1000"], None)
+    assert plan.run_key(raw, ["strut.c=1000"], None) == key
+    assert plan.run_key(raw, ["strut.c=1001"], None) != key
+    src = tmp_path / "fmus"
+    shutil.copytree(ORCH.parent / "fmus", src)
+    with open(src / "cosim_kernel" / "network.py", "a") as f:
+        f.write("\n# edited\n")
+    monkeypatch.setenv("COSIM_FMU_SOURCES", str(src))
+    assert plan.run_key(raw, ["strut.c=1000"], None) != key
+
+
+def test_failing_run_is_recorded_and_the_batch_goes_on(tmp_path, built_fmus):
+    # the explicit Jacobi master diverges with b = 200 kg (loop gain far above 1): that run fails
+    batch = write_batch(tmp_path, set={"stop_time": 1.0},
+                        cases=[{"name": "fine", "set": {}},
+                               {"name": "diverges", "set": {"algorithm.name": "jacobi", "strut.b": 200.0}},
+                               {"name": "also fine", "set": {"strut.b": 0.0}}],
+                        metrics=METRICS[:1])
+    out = tmp_path / "out"
+    r = cosim_cli("batch", batch, "-o", out, "--no-progress")
+    assert r.returncode == 1, r.stderr
+    rows = {x["case"]: x for x in pq.read_table(out / "summary.parquet").to_pylist()}
+    assert rows["fine"]["status"] == "ok" and rows["also fine"]["status"] == "ok"
+    bad = rows["diverges"]
+    assert bad["status"] == "failed" and bad["rms_acc"] is None
+    assert "diverging" in bad["error"] or "non-finite" in bad["error"], bad["error"]
+    assert "diverges" in r.stdout and "failed" in r.stdout
+    assert read(out / bad["log"]).time.size > 0  # the stopped run's log stays readable
+
+
+def test_bad_batch_file_is_one_line(tmp_path, built_fmus):
+    batch = write_batch(tmp_path, grid={"strut.bb": [1, 2]}, metrics=METRICS)
+    r = cosim_cli("batch", batch)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert "'strut.bb'" in r.stderr and "no parameter 'bb'" in r.stderr and "batch.json" in r.stderr
+    batch = write_batch(tmp_path, metrics=[{"name": "x", "fn": "no_such_fn", "signal": "body.top.z.a"}])
+    r = cosim_cli("batch", batch)
+    assert r.returncode == 2 and "metrics[0].fn" in r.stderr and "rms" in r.stderr
+
+
+def children(pid: int) -> set[int]:
+    out = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out |= {int(c) for c in (task / "children").read_text().split()}
+    return out
+
+
+def test_killed_worker_loses_no_result_and_its_run_is_retried(tmp_path, built_fmus):
+    batch = write_batch(tmp_path, set={"stop_time": 3.0}, grid={"strut.c": [1000.0, 1300.0, 1600.0, 1900.0, 2200.0, 2500.0]},
+                        metrics=METRICS[:2], log="metrics")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "batch", str(batch), "-o", str(out), "-j", "2",
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 240
+        victim = None
+        while victim is None and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            done = results(out) if (out / "runs").exists() else {}
+            if not done:
+                continue
+            for marker in (out / "runs").glob("*/worker.json"):
+                if marker.parent.name in done:
+                    continue
+                try:
+                    pid = json.loads(marker.read_text())["pid"]
+                except (json.JSONDecodeError, OSError):
+                    continue
+                if pid in children(proc.pid):  # only a worker process of this batch
+                    snapshot = results(out)
+                    os.kill(pid, signal.SIGKILL)
+                    victim = pid
+                    break
+        assert victim is not None, "no run was in progress to kill"
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    after = results(out)
+    for key, data in snapshot.items():
+        assert after[key] == data  # finished results untouched
+    rows = pq.read_table(out / "summary.parquet").to_pylist()
+    assert len(rows) == 6 and all(x["status"] == "ok" for x in rows)
+    retried = [x for x in rows if x["attempts"] == 2]
+    assert len(retried) == 1 and retried[0]["run"] not in snapshot
+    log = read(out / retried[0]["log"])
+    assert log.complete and log.time[-1] == pytest.approx(3.0)
+
+
+def test_local_runner_and_dask_cluster_give_identical_metrics(tmp_path, built_fmus):
+    from distributed import Client, LocalCluster
+
+    from cosim.studies import batch as batch_mod
+
+    spec = write_batch(tmp_path, orchestration=str(ORCH / "quarter_car_passive.json"), set={"stop_time": 3.0},
+                       grid={"strut.c": [1000.0, 2000.0]}, seeds=[1, 2],
+                       track={"kind": "iso8608", "class": "C"}, metrics=METRICS, log="metrics")
+    b = batch_mod.load(spec)
+    local = batch_mod.run(b, tmp_path / "local", workers=2, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        dask = batch_mod.run(b, tmp_path / "dask", scheduler=client, progress=False)
+    assert [r["status"] for r in local.rows] == ["ok"] * 4 == [r["status"] for r in dask.rows]
+    for a, d in zip(local.rows, dask.rows):
+        assert a["run"] == d["run"] and a["seed"] == d["seed"]
+        assert a["metrics"] == d["metrics"]  # bit for bit
+    by_seed = {r["seed"]: r["metrics"]["rms_acc"] for r in local.rows if r["values"]["strut.c"] == 1000.0}
+    assert by_seed[1] != by_seed[2]  # the seed really changes the road
+    road = (tmp_path / "local" / "runs" / local.rows[0]["run"] / "track.csv").read_text()
+    assert '"seed": 1' in road
