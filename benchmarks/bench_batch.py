@@ -1,0 +1,73 @@
+"""Batch speed-up: 20 quarter-car runs serially in one process against 2 (and 1) local workers.
+
+    python benchmarks/bench_batch.py [--runs 20] [--stop-time 5] [--workers 2]
+
+Serial: the same work as a batch run (write the run's orchestration, simulate with logging,
+read the log back, compute the metrics, write result.json) done one after another in this
+process, each run timed.  Batch: ``cosim.studies.batch`` with the local runner (persistent worker
+processes), timed end to end including worker start-up.  The grid is strut.c over the
+parallel-inerter quarter car on the 0.1 m step (gauss-seidel, h = 1 ms).  Prints the wall times,
+µs per step and the ratio batch / serial (the issue asks for ≤ 0.6 with 2 workers on 2 cores).
+"""
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--stop-time", type=float, default=5.0)
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+
+    from cosim import fmubuild
+    from cosim.studies import batch
+    from cosim.studies.worker import execute
+
+    fmubuild.build()
+    tmp = Path(tempfile.mkdtemp(prefix="cosim_bench_batch_"))
+    spec = {"orchestration": str(ROOT / "orchestrations" / "quarter_car_parallel_inerter.json"),
+            "set": {"stop_time": a.stop_time},
+            "grid": {"strut.c": [1000.0 + 100.0 * i for i in range(a.runs)]},
+            "metrics": [{"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a"},
+                        {"name": "peak_deflection", "fn": "peak", "signal": "strut.deflection"}]}
+    (tmp / "batch.json").write_text(json.dumps(spec))
+    b = batch.load(tmp / "batch.json")
+    steps = a.runs * round(a.stop_time / 1e-3)
+
+    load0 = os.getloadavg()[0]
+    payloads = [r.payload(tmp / "serial" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
+    t0 = time.perf_counter()
+    rows = [execute(p) for p in payloads]
+    serial = time.perf_counter() - t0
+    assert all(r["status"] == "ok" for r in rows)
+
+    times = {}
+    for w in sorted({1, a.workers}):
+        t0 = time.perf_counter()
+        res = batch.run(b, tmp / f"batch{w}", workers=w, progress=False)
+        times[w] = time.perf_counter() - t0
+        assert res.failed == 0 and res.skipped == 0
+        assert [r["metrics"] for r in res.rows] == [r["metrics"] for r in rows]
+
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"load average before {load0:.2f}, after {os.getloadavg()[0]:.2f} (other processes share the cores)")
+    print(f"{a.runs} runs x {a.stop_time:g} s at h = 1 ms ({steps} steps in all), logging every signal")
+    print(f"serial, one process       {serial:8.2f} s   {1e6 * serial / steps:7.1f} µs/step   ratio 1.00")
+    for w, t in times.items():
+        print(f"batch, {w} worker process{'es' if w > 1 else '  '} {t:8.2f} s   {1e6 * t / steps:7.1f} µs/step   "
+              f"ratio {t / serial:.2f}")
+    sys.stdout.flush()
+    os._exit(0)  # skip interpreter teardown: see cosim.cli.entry
+
+
+if __name__ == "__main__":
+    main()
