@@ -39,7 +39,7 @@ def results(out: Path) -> dict:
 def test_sweep_matches_monolithic_and_resumes(tmp_path, built_fmus):
     spec = dict(set={"stop_time": 2.0}, cases=[{"name": "soft", "set": {"strut.c": 1000.0}},
                                                {"name": "firm", "set": {"strut.c": 2500.0}}],
-                grid={"strut.b": [0.0, 6.0]}, metrics=METRICS, log="metrics")
+                grid={"strut.b": [0.0, 6.0]}, metrics=METRICS, log="metrics", reference="soft")
     batch = write_batch(tmp_path, **spec)
     out = tmp_path / "out"
     r = cosim_cli("batch", batch, "-o", out, "--no-progress")
@@ -55,6 +55,11 @@ def test_sweep_matches_monolithic_and_resumes(tmp_path, built_fmus):
         late = acc[t >= 0.5]
         assert abs(x["rms_acc_late"] - np.sqrt(np.mean(late ** 2))) / np.sqrt(np.mean(late ** 2)) < 5e-3
         assert (out / x["log"]).exists()
+    for x in rows:  # relative to the reference case at the same b
+        ref = reference.parallel(MS, MU, K, 1000.0, x["strut.b"], KT, 0.1, t)[0]
+        own = reference.parallel(MS, MU, K, x["strut.c"], x["strut.b"], KT, 0.1, t)[0]
+        assert abs(x["rms_acc_rel"] - np.sqrt(np.mean(own ** 2) / np.mean(ref ** 2))) < 2e-3
+    assert [x["rms_acc_rel"] for x in rows[:2]] == [1.0, 1.0]
     csv_lines = (out / "summary.csv").read_text().splitlines()
     assert len(csv_lines) == 5 and "rms_acc" in csv_lines[0]
 

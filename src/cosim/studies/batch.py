@@ -11,10 +11,13 @@ BATCH.json (paths relative to the file)::
      "seeds": [1, 2, 3],                                         # one ISO 8608 road per seed (see track)
      "track": {"kind": "iso8608", "class": "C"},                 # or "seed_parameter": "rig.seed"
      "metrics": [{"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a", "window": [1, null]}],
-     "log": "all" | "metrics"}                                   # what each run's MCAP keeps
+     "log": "all" | "metrics",                                   # what each run's MCAP keeps
+     "reference": "S1"}                                          # a case: adds <metric>_rel columns
 
 The runs are the product cases × grid × sample × seeds (each factor optional); later factors
-override earlier ones.  A value's key is a ``--set`` path or an orchestration JSON path (see
+override earlier ones.  With ``reference`` (a case name) the summary also gives each metric
+relative to the reference case's run at the same grid point, sample and seed (``<metric>_rel``).
+A value's key is a ``--set`` path or an orchestration JSON path (see
 :mod:`cosim.studies.plan`).  The output folder holds ``runs/<key>/`` per run (orchestration,
 road, ``run.mcap``, ``result.json``) and ``summary.csv`` / ``summary.parquet`` built from the
 result files.  A re-run skips runs whose result is ``ok`` (and only recomputes their metrics
@@ -38,7 +41,7 @@ from cosim.studies import plan
 from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
 
 KEYS = {"description", "orchestration", "set", "cases", "grid", "sample", "seeds", "seed_parameter", "track",
-        "metrics", "log"}
+        "metrics", "log", "reference"}
 FIXED_COLUMNS = ["index", "case", "seed"]
 TAIL_COLUMNS = ["status", "error", "attempts", "wall_time_s", "run", "log"]
 
@@ -52,6 +55,7 @@ class Batch:
     metrics: list[dict]
     log_signals: list[str] | None
     value_keys: list[str] = field(default_factory=list)
+    reference: list | None = None  # per run: index of its reference run (same point, reference case)
 
     @property
     def metrics_key(self) -> str:
@@ -65,6 +69,7 @@ class BatchResult:
     skipped: int
     failed: int
     wall_time: float
+    reference: list | None = None
 
     @property
     def summary_csv(self) -> Path:
@@ -182,7 +187,15 @@ def load(path) -> Batch:
         values = {**common, **cset, **point, **sample}
         runs.append(plan.make_run(len(runs), case, values, seed, base_raw, track_spec, seed_parameter, str(path)))
     vkeys = [k for k in keys if any(k in r.values for r in runs)]
-    return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys)
+    reference = None
+    if "reference" in spec:
+        names = [c for c, _ in case_list]
+        if spec["reference"] not in names:
+            raise CosimError(f"{path}: reference: {spec['reference']!r} is not a case; cases are {', '.join(names)}")
+        group = len(runs) // len(case_list)
+        ref = names.index(spec["reference"])
+        reference = [ref * group + i % group for i in range(len(runs))]
+    return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys, reference)
 
 
 def check_signal(signal: str, base, where: str) -> None:
@@ -270,14 +283,18 @@ def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: i
     t0 = time.perf_counter()
     runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
     rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
-    result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0)
+    result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0,
+                         batch.reference)
     write_summary(result, batch.value_keys, [m["name"] for m in batch.metrics])
     return result
 
 
-def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base: Path | None = None):
-    """Summary columns and records: index, case, seed, values, metrics, status, error, attempts, wall, key, log."""
-    cols = FIXED_COLUMNS + value_keys + metric_names + TAIL_COLUMNS
+def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base: Path | None = None,
+          reference: list | None = None):
+    """Summary columns and records: index, case, seed, values, metrics (and relative to the
+    reference run), status, error, attempts, wall, key, log."""
+    rel = [f"{m}_rel" for m in metric_names] if reference else []
+    cols = FIXED_COLUMNS + value_keys + metric_names + rel + TAIL_COLUMNS
     recs = []
     for r in rows:
         log = r.get("log")
@@ -289,6 +306,11 @@ def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base
         rec = {"index": r["index"], "case": r["case"], "seed": r["seed"]}
         rec.update({k: r["values"].get(k) for k in value_keys})
         rec.update({m: r["metrics"].get(m) for m in metric_names})
+        if reference:
+            ref = rows[reference[r["index"]]]["metrics"]
+            for m in metric_names:
+                a, b = r["metrics"].get(m), ref.get(m)
+                rec[f"{m}_rel"] = a / b if a is not None and b not in (None, 0.0) else None
         rec.update(status=r["status"], error=r["error"], attempts=r["attempts"], wall_time_s=r["wall_time_s"],
                    run=r["run"], log=log)
         recs.append(rec)
@@ -300,7 +322,7 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    cols, recs = table(result.rows, value_keys, metric_names, result.out_dir)
+    cols, recs = table(result.rows, value_keys, metric_names, result.out_dir, result.reference)
     tmp = result.out_dir / ".summary.csv.tmp"
     with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
@@ -320,8 +342,9 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
 
 def format_summary(result: BatchResult, value_keys: list[str], metric_names: list[str], limit: int = 40) -> str:
     """Plain-text table of the summary (the first ``limit`` runs) and the totals."""
-    cols, recs = table(result.rows, value_keys, metric_names)
-    show = ["index", "case", "seed", *value_keys, *metric_names, "status", "wall_time_s"]
+    cols, recs = table(result.rows, value_keys, metric_names, reference=result.reference)
+    rel = [f"{m}_rel" for m in metric_names] if result.reference else []
+    show = ["index", "case", "seed", *value_keys, *metric_names, *rel, "status", "wall_time_s"]
     show = [c for c in show if any(rec[c] not in (None, "") for rec in recs)]
 
     def fmt(v):
