@@ -13,12 +13,18 @@ import argparse
 import json
 import os
 import platform
+import resource
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def cpu(who) -> float:
+    r = resource.getrusage(who)
+    return r.ru_utime + r.ru_stime
 
 
 def main():
@@ -45,26 +51,30 @@ def main():
 
     load0 = os.getloadavg()[0]
     payloads = [r.payload(tmp / "serial" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
-    t0 = time.perf_counter()
+    c0, t0 = cpu(resource.RUSAGE_SELF), time.perf_counter()
     rows = [execute(p) for p in payloads]
     serial = time.perf_counter() - t0
+    cpus = {0: cpu(resource.RUSAGE_SELF) - c0}
     assert all(r["status"] == "ok" for r in rows)
 
     times = {}
     for w in sorted({1, a.workers}):
-        t0 = time.perf_counter()
+        c0, t0 = cpu(resource.RUSAGE_CHILDREN), time.perf_counter()
         res = batch.run(b, tmp / f"batch{w}", workers=w, progress=False)
         times[w] = time.perf_counter() - t0
+        cpus[w] = cpu(resource.RUSAGE_CHILDREN) - c0
         assert res.failed == 0 and res.skipped == 0
         assert [r["metrics"] for r in res.rows] == [r["metrics"] for r in rows]
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"load average before {load0:.2f}, after {os.getloadavg()[0]:.2f} (other processes share the cores)")
     print(f"{a.runs} runs x {a.stop_time:g} s at h = 1 ms ({steps} steps in all), logging every signal")
-    print(f"serial, one process       {serial:8.2f} s   {1e6 * serial / steps:7.1f} µs/step   ratio 1.00")
+    print("(CPU: seconds of CPU the runs got; CPU/wall: cores they had on average)")
+    print(f"serial, one process       {serial:8.2f} s   {1e6 * serial / steps:7.1f} µs/step   ratio 1.00   "
+          f"CPU {cpus[0]:6.2f} s, CPU/wall {cpus[0] / serial:.2f}")
     for w, t in times.items():
         print(f"batch, {w} worker process{'es' if w > 1 else '  '} {t:8.2f} s   {1e6 * t / steps:7.1f} µs/step   "
-              f"ratio {t / serial:.2f}")
+              f"ratio {t / serial:.2f}   CPU {cpus[w]:6.2f} s, CPU/wall {cpus[w] / t:.2f}")
     sys.stdout.flush()
     os._exit(0)  # skip interpreter teardown: see cosim.cli.entry
 
