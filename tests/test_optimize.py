@@ -53,3 +53,19 @@ def test_optimum_meets_the_constraint_and_matches_a_monolithic_grid(tmp_path, bu
     assert r.returncode == 0, r.stderr
     acc = read(log)["body.top.z.a"]
     assert abs(np.sqrt(np.mean(acc ** 2)) - f_best) / f_best < 2e-3
+
+
+def test_bad_optimisation_file_is_one_line(tmp_path, built_fmus):
+    opt = tmp_path / "opt.json"
+    opt.write_text(json.dumps({"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+                               "parameters": {"strut.c": [4000, 500]},
+                               "objective": {"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a"}}))
+    r = cosim_cli("optimize", opt)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "opt.json: parameters.strut.c: expected [low, high] with low < high" in r.stderr
+    opt.write_text(json.dumps({"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+                               "parameters": {"strut.c": [500, 4000]},
+                               "objective": {"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a"},
+                               "constraints": [{"name": "d", "fn": "peak", "signal": "strut.deflection"}]}))
+    r = cosim_cli("optimize", opt)
+    assert r.returncode == 2 and "constraints[0]: expected a numeric bound" in r.stderr

@@ -248,7 +248,7 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
         log.flush()
         os.fsync(log.fileno())
 
-    note(f"default design: " + ", ".join(f"{k} = {v:.6g}" for k, v in ev.default.items()),
+    note("default design: " + ", ".join(f"{k} = {v:.6g}" for k, v in ev.default.items()),
          {"default": ev.default})
 
     def callback(intermediate_result=None, *args):
