@@ -146,7 +146,7 @@ def restrained_wheelset(speed: float = 60.0, kx: float = 4e5, ky: float = 2e5, c
                         "(±1 m). Gravitational stiffness and spin are off, so the equations are the classical "
                         "two-DOF hunting model; an initial lateral displacement (--set wheelset.y0=0.003) decays "
                         "below the critical speed and grows above it: cosim critical-speed finds it."),
-        "instances": inst, "connections": conns, "start_time": 0.0, "stop_time": 4.0, "step_size": 5e-4,
+        "instances": inst, "connections": conns, "start_time": 0.0, "stop_time": 3.0, "step_size": 1e-3,
         "algorithm": {"name": "jacobi", "extrapolation": 2},
         "track": {"speed": speed, "inputs": inputs},
         "log": {"signals": ["wheelset.cog.*", "contact.*"], "decimation": 2},
