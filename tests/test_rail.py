@@ -135,3 +135,33 @@ def test_shipped_rail_orchestrations_load():
     for name in ("restrained_wheelset.json", "car_002_S1.json"):
         orch = orchestration.load(ORCH / name)
         assert orch.description
+
+
+def test_four_axle_flagship_batch_reduced_local_and_dask_agree(built_fmus, tmp_path):
+    """batch_four_axle.json cut to two layouts, one conicity and speed and 60 m of track."""
+    from distributed import Client, LocalCluster
+
+    from cosim.studies import batch as batch_mod
+
+    spec = json.loads((ORCH / "batch_four_axle.json").read_text())
+    spec["orchestration"] = str(ORCH / spec["orchestration"])
+    spec["cases"] = [c for c in spec["cases"] if c["name"] in ("S1", "S2")]
+    spec["grid"] = {"rail[1-4].lambda": [0.5], "track.speed": [33.5]}
+    spec["set"] = {"step_size": 1e-3, "track.run_length": 60.0}
+    for m in spec["metrics"]:
+        m["window"] = [0.5, None]
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps(spec))
+    b = batch_mod.load(path)
+    local = batch_mod.run(b, tmp_path / "local", workers=2, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        dask = batch_mod.run(b, tmp_path / "dask", scheduler=client, progress=False)
+    assert [r["status"] for r in local.rows] == ["ok", "ok"] == [r["status"] for r in dask.rows]
+    for a, d in zip(local.rows, dask.rows):
+        assert a["metrics"] == d["metrics"]  # bit for bit
+    s1, s2 = (r["metrics"] for r in local.rows)
+    assert s1["rms_floor1_lateral"] > 0.0 and s2["rms_floor1_lateral"] != s1["rms_floor1_lateral"]
+    log = read(tmp_path / "local" / "runs" / local.rows[1]["run"] / "run.mcap", signals=["body.floor1.y.a"])
+    a = log["body.floor1.y.a"][log.time >= 0.5]
+    assert s2["rms_floor1_lateral"] == pytest.approx(float(np.sqrt(np.mean(a ** 2))), rel=1e-9)

@@ -107,6 +107,7 @@ def _cmd_vehicle(args) -> int:
         orch = vehicles.restrained_wheelset(args.speed or 60.0)
     if args.stop_time:
         orch["stop_time"] = args.stop_time
+        orch["track"].pop("run_length", None)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(orch, indent=2) + "\n")

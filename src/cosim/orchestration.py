@@ -100,6 +100,13 @@ def _schema_message(err: jsonschema.ValidationError) -> str:
     return f"{where}: {err.message}"
 
 
+def match_instances(pattern: str, instances) -> list[str]:
+    """Instances named ``pattern``, or matching it when it is a glob (``rail*``, ``p?l``)."""
+    if any(ch in pattern for ch in "*?["):
+        return [n for n in instances if fnmatch.fnmatchcase(n, pattern)]
+    return [pattern] if pattern in instances else []
+
+
 def parse_value(text: str):
     """Value of a ``--set`` override: number, true/false, or string."""
     low = text.strip().lower()
@@ -139,9 +146,11 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
             raise CosimError(f"--set {s!r}: expected INSTANCE.PARAM=VALUE")
         target, value = s.split("=", 1)
         inst, param = target.split(".", 1)
-        if inst not in raw["instances"]:
+        names = match_instances(inst, raw["instances"])
+        if not names:
             raise CosimError(f"--set {s!r}: no instance {inst!r}; instances are {', '.join(raw['instances'])}")
-        raw["instances"][inst].setdefault("parameters", {})[param] = parse_value(value)
+        for name in names:  # a glob pattern (rail*.lambda) sets every instance it matches
+            raw["instances"][name].setdefault("parameters", {})[param] = parse_value(value)
     for s in sources:
         name, _, value = s.partition("=")
         known = raw.get("sources", {})
@@ -174,6 +183,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     raw["algorithm"] = alg
 
     start = float(raw.get("start_time", 0.0))
+    if raw.get("track", {}).get("run_length") and stop_time is None:
+        raw["stop_time"] = start + float(raw["track"]["run_length"]) / float(raw["track"]["speed"])
     stop, h = float(raw["stop_time"]), float(raw["step_size"])
     for key, val in (("start_time", start), ("stop_time", stop), ("step_size", h)):
         if not math.isfinite(val):

@@ -305,9 +305,40 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
     orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,
             "stop_time": stop_time if stop_time is not None else round((length - 40.0) / speed, 3),
             "step_size": step_size, "algorithm": {"name": "jacobi", "extrapolation": 2},
-            "track": {"speed": speed, "start_distance": 20.0, "inputs": inputs}, "log": _log([""])}
+            "track": {"speed": speed, "start_distance": 20.0, "run_length": length - 40.0, "inputs": inputs},
+            "log": _log([""])}
+    if stop_time is not None:
+        del orch["track"]["run_length"]
     if track:
         orch["track"]["file"] = track
     # S2-S4 put a spring k2 in series with the inerter: no acceleration passes straight through, so
     # the explicit master needs no loop iteration (the element integrates its inner states exactly)
     return orch
+
+
+def four_axle_batch() -> dict:
+    """The 003 study as a ``cosim batch`` file: layouts S1, S1_b, S2, S3, S4 × conicity × speed."""
+    cases = []
+    for layout in ("S1", "S1_b", "S2", "S3", "S4"):
+        sus = four_axle_003(layout)["instances"]["p1l"]["parameters"]
+        keys = ["network_y", "k_y", "k2_y", "k3_y", "c_y", "b_y", "k_x"]
+        pys = 2 * MANCHESTER["b"] ** 2 * sus["k_x"]
+        cases.append({"name": layout, "description": f"primary yaw stiffness {pys / 1e6:.2f} MN·m/rad",
+                      "set": {f"p[1-4][lr].{k}": sus.get(k, 0.0) for k in keys}})
+    return {
+        "description": ("The 003 paper's study: the four-axle vehicle with primary lateral layouts S1 (default), "
+                        "S1_b, S2, S3 and S4 (Table 2) × conicity 0.1, 0.3, 0.5 × speed 11.2, 22.4, 33.5 m/s on "
+                        "the 5 km track. The summary gives RMS carbody lateral acceleration at the floor above "
+                        "each bogie and, in the *_rel columns, relative to the default layout S1 in the same "
+                        "case; each case's description gives the layout's primary yaw stiffness "
+                        "(PYS = 2a²·k_x, a = 1 m). 45 runs of 148–443 s simulated each at h = 0.5 ms (the creep "
+                        "damping at 11.2 m/s needs it). Run with: cosim batch orchestrations/batch_four_axle.json"),
+        "orchestration": "four_axle_S1.json",
+        "set": {"step_size": 5e-4},
+        "cases": cases,
+        "grid": {"rail[1-4].lambda": [0.1, 0.3, 0.5], "track.speed": [11.2, 22.4, 33.5]},
+        "reference": "S1",
+        "metrics": [{"name": "rms_floor1_lateral", "fn": "rms", "signal": "body.floor1.y.a", "window": [5.0, None]},
+                    {"name": "rms_floor2_lateral", "fn": "rms", "signal": "body.floor2.y.a", "window": [5.0, None]}],
+        "log": "metrics",
+    }

@@ -97,15 +97,17 @@ def check_key(key: str, base: _orch.Orchestration, where: str) -> None:
                          f"({', '.join(TOP_LEVEL)})")
     if is_json_path(key, base.raw):
         return
-    inst, param = key.split(".", 1)
-    if inst not in base.instances:
-        raise CosimError(f"{where}: {key!r}: no instance {inst!r}; instances are {', '.join(base.instances)} "
+    pattern, param = key.split(".", 1)
+    names = _orch.match_instances(pattern, base.instances)
+    if not names:
+        raise CosimError(f"{where}: {key!r}: no instance {pattern!r}; instances are {', '.join(base.instances)} "
                          f"(or an orchestration key: {', '.join(TOP_LEVEL)})")
-    info = base.fmus[inst]
-    params = [n for n, v in info.variables.items() if v.causality == "parameter" and v.variability != "constant"]
-    if param not in params:
-        raise CosimError(f"{where}: {key!r}: {inst!r} has no parameter {param!r}; its parameters are "
-                         f"{', '.join(params)}")
+    for inst in names:  # a glob (rail*.lambda) must name a parameter of every instance it matches
+        info = base.fmus[inst]
+        params = [n for n, v in info.variables.items() if v.causality == "parameter" and v.variability != "constant"]
+        if param not in params:
+            raise CosimError(f"{where}: {key!r}: {inst!r} has no parameter {param!r}; its parameters are "
+                             f"{', '.join(params)}")
 
 
 def set_json_path(raw: dict, key: str, value, where: str) -> None:
