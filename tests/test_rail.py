@@ -165,3 +165,28 @@ def test_four_axle_flagship_batch_reduced_local_and_dask_agree(built_fmus, tmp_p
     log = read(tmp_path / "local" / "runs" / local.rows[1]["run"] / "run.mcap", signals=["body.floor1.y.a"])
     a = log["body.floor1.y.a"][log.time >= 0.5]
     assert s2["rms_floor1_lateral"] == pytest.approx(float(np.sqrt(np.mean(a ** 2))), rel=1e-9)
+
+
+def test_contact_flange_gravitational_stiffness_and_saturation_at_start(built_fmus, tmp_path):
+    """Forces of the contact FMU at t = 0 against the formulas by hand: a wheelset displaced beyond
+    its flange clearance, at rest in yaw (no creep from motion), then with saturated creep."""
+    orch = vehicles.restrained_wheelset(speed=20.0, kx=0.0, ky=0.0)
+    c = orch["instances"]["contact"]["parameters"]
+    c.update(flange=True, flange_gap=0.008, k_flange=1.5e7, gravitational_stiffness=True)
+    orch["stop_time"], orch["step_size"] = 0.002, 1e-3
+    res = simulate(_write(tmp_path, orch), output=tmp_path / "f.mcap", sets=["wheelset.y0=0.01"])
+    log = read(res.log_path)
+    W, lam, a = c["W"], c["lambda"], c["a"]
+    assert log["contact.sumY"][0] == pytest.approx(-1.5e7 * (0.01 - 0.008) - W * lam / a * 0.01, rel=1e-9)
+    assert log["contact.Y_r"][0] == pytest.approx(-W * lam / a * 0.01 / 2, rel=1e-9)
+    # yaw rate 0.01 rad/s at 20 m/s: longitudinal creepage a·ψ'/V (plus λ·y/r0) saturates at μ = 0.1
+    c.update(flange=False, saturation="johnson-vermeulen", mu=0.1)
+    res = simulate(_write(tmp_path, orch, "s.json"), output=tmp_path / "s.mcap",
+                   sets=["wheelset.y0=0.01", "wheelset.yaw_v0=0.01"])
+    log = read(res.log_path)
+    xi = -(a * 0.01 / 20.0 + lam * 0.01 / c["r0"])
+    t_lin = c["f33"] * abs(xi)
+    beta = t_lin / (0.1 * W / 2)
+    sat = 0.1 * W / 2 * (beta - beta ** 2 / 3 + beta ** 3 / 27) if beta < 3 else 0.1 * W / 2
+    assert log["contact.xi_x_l"][0] == pytest.approx(xi, rel=1e-9)
+    assert abs(log["contact.Tx_l"][0]) == pytest.approx(sat, rel=1e-9)
