@@ -51,7 +51,7 @@ def test_short_track_names_the_consumer():
     ("distance [m],z [m]\n0,0\n", "at least two rows"),
     ("x [m],z [m]\n0,0\n1,1\n", "first column must be 'distance"),
     ("distance [m],z [m]\n0,0\n2,1\n1,1\n", "must not decrease"),
-    ("distance [m],z [m]\n0,0\n1,abc\n", ":3: expected 2 numbers"),
+    ("distance [m],z [m]\n0,0\n1,abc\n", "row 3, column 'z \\[m\\]': expected a number"),
 ])
 def test_bad_track_files(tmp_path, text, msg):
     p = tmp_path / "t.csv"
