@@ -26,7 +26,7 @@ def j1(body_acceleration) -> float:
     return rms(body_acceleration)
 
 
-def _era(Y: np.ndarray, dt: float, rows: int, tol: float):
+def _era(Y: np.ndarray, dt: float, rows: int, tol: float, max_order: int = 40):
     """Eigensystem realisation of free-response samples Y (N, p): continuous poles [1/s]."""
     N, p = Y.shape
     cols = N - rows
@@ -39,7 +39,7 @@ def _era(Y: np.ndarray, dt: float, rows: int, tol: float):
         H1[i * p:(i + 1) * p] = Y[i + 1:i + cols].T
     U, s, Vt = np.linalg.svd(H0, full_matrices=False)
     n = int(np.sum(s > tol * s[0]))
-    n = max(1, min(n, 40))
+    n = max(1, min(n, max_order))
     Si = np.diag(1.0 / np.sqrt(s[:n]))
     A = Si @ U[:, :n].T @ H1 @ Vt[:n].T @ Si
     z = np.linalg.eigvals(A)
@@ -48,7 +48,7 @@ def _era(Y: np.ndarray, dt: float, rows: int, tol: float):
 
 
 def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None = None,
-          skip: float = 0.25) -> np.ndarray:
+          skip: float = 0.25, max_order: int = 40) -> np.ndarray:
     """Oscillatory poles σ + jω [1/s] of a free response, growing or decaying.
 
     ``signals`` (N, p) on the uniform grid ``t`` [s], each scaled to unit peak; the first
@@ -65,8 +65,8 @@ def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None
     Y = Y / np.maximum(np.abs(Y).max(axis=0), 1e-300)
     dt = float(np.median(np.diff(t)))
     f_max = 0.3 / dt if f_max is None else f_max
-    a = _era(Y, dt, len(Y) // 3, tol)
-    b = _era(Y, dt, len(Y) // 4, tol)
+    a = _era(Y, dt, len(Y) // 3, tol, max_order)
+    b = _era(Y, dt, len(Y) // 4, tol, max_order)
     good = [s for s in a if s.imag > 0 and f_min <= s.imag / (2 * np.pi) <= f_max
             and np.any(np.abs(b - s) < 0.01 * abs(s))]
     return np.array(sorted(good, key=lambda s: -s.real), dtype=complex)

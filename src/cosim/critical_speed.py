@@ -133,8 +133,14 @@ def _pool(workers: int):
 
 
 def _default_disturbance(orch) -> str:
+    """3 mm lateral offset of the first wheelset, and in a train (instances ``cNN_…``) of every
+    car's first wheelset: disturbing only the leading car, the motion spreading down the train
+    grows for seconds even below V_cr and reads as growth."""
     for name, spec in orch.instances.items():
         if spec["fmu"] == "wheelset":
+            head, sep, tail = name.partition("_")
+            if sep and head[:1] == "c" and head[1:].isdigit():
+                return f"c*_{tail}.y0=0.003"
             return f"{name}.y0=0.003"
     raise CosimError(f"{orch.path}: no wheelset instance to disturb; give --disturb INSTANCE.PARAM=VALUE")
 
