@@ -129,7 +129,13 @@ def _trial(job) -> dict:
 
 
 def _pool(workers: int):
-    return mp.get_context("spawn").Pool(workers) if workers > 1 else None
+    if workers <= 1:
+        return None
+    # one BLAS thread per worker: the trials are many small products, and BLAS threads spinning for
+    # cores the other workers hold cost milliseconds a step
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    return mp.get_context("spawn").Pool(workers)
 
 
 def _default_disturbance(orch) -> str:
