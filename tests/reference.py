@@ -253,11 +253,9 @@ class LinearRailVehicle:
         if body is None:
             return row
         rx, ry, rz = r
-        theta = {"roll": 0, "pitch": 1, "yaw": 2}
         # u = t + θ × r with t = (0, y, z), θ = (roll, pitch, yaw)
         terms = {0: {"pitch": rz, "yaw": -ry}, 1: {"y": 1.0, "yaw": rx, "roll": -rz},
                  2: {"z": 1.0, "roll": ry, "pitch": -rx}}[axis]
-        del theta
         for coord, gain in terms.items():
             j = self.index.get((body, coord))
             if j is not None:

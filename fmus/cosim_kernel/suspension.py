@@ -49,6 +49,7 @@ class SuspensionSlave(PortSlave):
         self.initialise()
 
     def initialise(self):
+        self._forces = {}
         self.nets = {}
         for ax in AXES:
             values = {name: float(self.p[f"{name}_{ax}"]) for name in ELEMENTS}
@@ -64,7 +65,18 @@ class SuspensionSlave(PortSlave):
     def delta(self, ax: str) -> float:
         return self.u[f"top.{ax}.x"] - self.u[f"bottom.{ax}.x"]
 
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._forces = {}
+
     def force(self, ax: str) -> float:
+        """Element force along ``ax`` [N], tension positive (computed once per set of inputs)."""
+        f = self._forces.get(ax)
+        if f is None:
+            f = self._forces[ax] = self._force(ax)
+        return f
+
+    def _force(self, ax: str) -> float:
         u = self.u
         da = u[f"top.{ax}.a"] - u[f"bottom.{ax}.a"] if self.ACCELERATION else 0.0
         return self.nets[ax].force(u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"], u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"], da)
@@ -72,6 +84,7 @@ class SuspensionSlave(PortSlave):
     def do_step(self, current_time, step_size):
         for ax in AXES:
             self.nets[ax].step(self.delta(ax), step_size)
+        self._forces = {}
         self.time = current_time + step_size
         return True
 
@@ -81,3 +94,4 @@ class SuspensionSlave(PortSlave):
     def restore_internal_state(self, s):
         for ax in AXES:
             self.nets[ax].restore(s[ax])
+        self._forces = {}

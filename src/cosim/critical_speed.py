@@ -56,35 +56,18 @@ class CriticalSpeed:
         return d
 
 
-def decay_rate(t: np.ndarray, y: np.ndarray, start_fraction: float = 0.5) -> tuple[float, float, float]:
-    """(σ [1/s], frequency [Hz], amplitude) of a free response ``y(t)`` over its last part."""
+def decay_rate(t: np.ndarray, y: np.ndarray, windows: int = 4) -> float:
+    """Envelope decay rate σ [1/s] of a free response: slope of log RMS over ``windows`` equal
+    windows of its second half (the fallback when no oscillatory pole is resolved)."""
     t, y = np.asarray(t, float), np.asarray(y, float)
-    keep = t >= t[0] + start_fraction * (t[-1] - t[0])
-    t, y = t[keep], y[keep] - np.mean(y[keep]) * 0.0
-    if len(t) < 16:
-        raise CosimError("decay rate: too few samples in the fitted window")
-    crossings = np.nonzero(np.signbit(y[1:]) != np.signbit(y[:-1]))[0]
-    if len(crossings) >= 3:
-        period = 2.0 * float(np.mean(np.diff(t[crossings])))
-    else:
-        period = (t[-1] - t[0]) / 4.0
-    freq = 1.0 / period if period > 0 else 0.0
-    win = max(2.0 * period, 8 * (t[1] - t[0]))
-    n_win = int((t[-1] - t[0]) // win)
-    if n_win < 3:
-        win = (t[-1] - t[0]) / 3.0
-        n_win = 3
-    centres, logs = [], []
-    for k in range(n_win):
-        sel = (t >= t[0] + k * win) & (t < t[0] + (k + 1) * win)
-        r = float(np.sqrt(np.mean(y[sel] ** 2))) if sel.any() else 0.0
-        if r > 0.0 and np.isfinite(r):
-            centres.append(float(np.mean(t[sel])))
-            logs.append(np.log(r))
-    if len(centres) < 2:
-        return -np.inf, freq, 0.0
-    sigma = float(np.polyfit(centres, logs, 1)[0])
-    return sigma, freq, float(np.max(np.abs(y)))
+    keep = t >= 0.5 * (t[0] + t[-1])
+    parts = [(tt.mean(), np.sqrt(np.mean(yy ** 2)))
+             for tt, yy in zip(np.array_split(t[keep], windows), np.array_split(y[keep], windows)) if len(tt)]
+    parts = [(c, r) for c, r in parts if r > 0.0 and np.isfinite(r)]
+    if len(parts) < 2:
+        return -np.inf
+    c, r = np.array(parts).T
+    return float(np.polyfit(c, np.log(r), 1)[0])
 
 
 def growth_rate(t, Y) -> tuple[float, float]:
@@ -94,8 +77,7 @@ def growth_rate(t, Y) -> tuple[float, float]:
     p = poles(t, Y)
     if len(p):
         return float(p[0].real), float(p[0].imag / (2 * np.pi))
-    sigma, freq, _ = decay_rate(t, np.asarray(Y)[:, 0])  # no oscillation resolved: envelope fit
-    return sigma, freq
+    return decay_rate(t, np.asarray(Y)[:, 0]), 0.0  # no oscillation resolved: envelope fit
 
 
 def _trial(job) -> dict:
