@@ -5,7 +5,8 @@
 Serial: the same work as a batch run (write the run's orchestration, simulate with logging,
 read the log back, compute the metrics, write result.json) done one after another in this
 process, each run timed.  Batch: ``cosim.studies.batch`` with the local runner (persistent worker
-processes), timed end to end including worker start-up.  The grid is strut.c over the
+processes), timed end to end including worker start-up and the summary (CSV and Parquet); it
+runs before the serial runs, so the workers it forks inherit no loaded FMU.  The grid is strut.c over the
 parallel-inerter quarter car on the 0.1 m step (gauss-seidel, h = 1 ms).  Prints the wall times,
 µs per step and the ratio batch / serial (the issue asks for ≤ 0.6 with 2 workers on 2 cores).
 """
@@ -50,21 +51,27 @@ def main():
     steps = a.runs * round(a.stop_time / 1e-3)
 
     load0 = os.getloadavg()[0]
-    payloads = [r.payload(tmp / "serial" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
-    c0, t0 = cpu(resource.RUSAGE_SELF), time.perf_counter()
-    rows = [execute(p) for p in payloads]
-    serial = time.perf_counter() - t0
-    cpus = {0: cpu(resource.RUSAGE_SELF) - c0}
-    assert all(r["status"] == "ok" for r in rows)
-
-    times = {}
+    # the batches first, so that this process has loaded no FMU when the runner forks its workers
+    times, cpus, phases, metrics = {}, {}, {}, {}
     for w in sorted({1, a.workers}):
-        c0, t0 = cpu(resource.RUSAGE_CHILDREN), time.perf_counter()
+        c0, e0, t0 = cpu(resource.RUSAGE_CHILDREN), time.time(), time.perf_counter()
         res = batch.run(b, tmp / f"batch{w}", workers=w, progress=False)
         times[w] = time.perf_counter() - t0
         cpus[w] = cpu(resource.RUSAGE_CHILDREN) - c0
         assert res.failed == 0 and res.skipped == 0
-        assert [r["metrics"] for r in res.rows] == [r["metrics"] for r in rows]
+        metrics[w] = [r["metrics"] for r in res.rows]
+        starts = [json.loads((tmp / f"batch{w}" / "runs" / r.key / "worker.json").read_text())["started"]
+                  for r in b.runs]
+        ends = [s + r["wall_time_s"] for s, r in zip(starts, res.rows)]
+        phases[w] = (min(starts) - e0, e0 + times[w] - max(ends))
+
+    payloads = [r.payload(tmp / "serial" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
+    c0, t0 = cpu(resource.RUSAGE_SELF), time.perf_counter()
+    rows = [execute(p) for p in payloads]
+    serial = time.perf_counter() - t0
+    cpus[0] = cpu(resource.RUSAGE_SELF) - c0
+    assert all(r["status"] == "ok" for r in rows)
+    assert all(m == [r["metrics"] for r in rows] for m in metrics.values())
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"load average before {load0:.2f}, after {os.getloadavg()[0]:.2f} (other processes share the cores)")
@@ -74,7 +81,8 @@ def main():
           f"CPU {cpus[0]:6.2f} s, CPU/wall {cpus[0] / serial:.2f}")
     for w, t in times.items():
         print(f"batch, {w} worker process{'es' if w > 1 else '  '} {t:8.2f} s   {1e6 * t / steps:7.1f} µs/step   "
-              f"ratio {t / serial:.2f}   CPU {cpus[w]:6.2f} s, CPU/wall {cpus[w] / t:.2f}")
+              f"ratio {t / serial:.2f}   CPU {cpus[w]:6.2f} s, CPU/wall {cpus[w] / t:.2f}   "
+              f"(first run started after {phases[w][0]:.2f} s; summary written {phases[w][1]:.2f} s after the last run)")
     sys.stdout.flush()
     os._exit(0)  # skip interpreter teardown: see cosim.cli.entry
 

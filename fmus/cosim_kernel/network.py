@@ -27,7 +27,6 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 LAYOUTS = {
     "S1": "k || c",
@@ -235,6 +234,8 @@ class FirstOrderHold:
             M[:n, :n] = self.A * h
             M[:n, n:n + m] = self.B * h
             M[n:n + m, n + m:] = np.eye(m)
+            from scipy.linalg import expm  # here, not at import: scipy.linalg costs an FMU ~0.2 s to load
+
             E = expm(M)
             self._phi = E[:n, :n]
             self._g0 = E[:n, n:n + m]  # response to u0 held

@@ -9,6 +9,12 @@ finished result.
 
 ``runner.map(payloads, on_row)`` returns the rows in payload order and calls ``on_row`` as each
 run finishes (progress bar, resume bookkeeping).
+
+On Linux the local runner's first workers are forked from this process, which has already
+imported cosim, numpy and fmpy: a worker then starts in milliseconds instead of the 0.2–0.4 s an
+interpreter needs to start and import them, which on a short batch is the difference between
+0.6 and 0.55 of the serial time (``benchmarks/bench_batch.py``).  A worker that replaces one that
+died is a fresh interpreter (``python -m cosim.studies.worker``), as are all workers elsewhere.
 """
 from __future__ import annotations
 
@@ -19,6 +25,8 @@ import signal
 import subprocess
 import sys
 import threading
+import time
+import traceback
 from pathlib import Path
 
 from cosim.studies.worker import RESULT, row_of, write_json_durably
@@ -46,22 +54,106 @@ def died_row(payload: dict, attempt: int, reasons: list[str]) -> dict:
     return row
 
 
+class ForkedWorker:
+    """A worker process forked from this one, serving runs on a pipe pair like the subprocess
+    worker; the parts of :class:`subprocess.Popen` the runner uses (stdin, stdout, poll, wait, kill).
+
+    ``inherited`` are this process's pipe ends to other workers: the child closes them, so that each
+    worker sees the end of its own input when the runner closes it."""
+
+    def __init__(self, err_path: Path | None, inherited: list[int]):
+        r_in, w_in = os.pipe()
+        r_out, w_out = os.pipe()
+        err = os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        for f in (sys.stdout, sys.stderr):
+            f.flush()
+        pid = os.fork()
+        if pid == 0:  # the worker: never returns into the runner
+            code = 1
+            try:
+                os.dup2(r_in, 0)
+                os.dup2(w_out, 1)
+                os.dup2(err, 2)
+                for fd in (r_in, w_in, r_out, w_out, err, *inherited):
+                    os.close(fd)
+                sys.stdin = open(0, closefd=False)
+                sys.stdout = sys.stderr = open(2, "w", buffering=1, closefd=False)
+                from cosim.studies.worker import serve
+
+                serve()
+                code = 0
+            except BaseException:
+                traceback.print_exc()
+            finally:
+                try:
+                    sys.stderr.flush()
+                finally:
+                    os._exit(code)
+        os.close(r_in)
+        os.close(w_out)
+        os.close(err)
+        self.pid, self.returncode = pid, None
+        self.stdin = os.fdopen(w_in, "w", buffering=1)
+        self.stdout = os.fdopen(r_out, "r")
+
+    def fds(self) -> list[int]:
+        return [f.fileno() for f in (self.stdin, self.stdout) if not f.closed]
+
+    def _reap(self, flags: int) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, flags)
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def poll(self) -> int | None:
+        return self._reap(os.WNOHANG)
+
+    def wait(self, timeout: float | None = None) -> int:
+        if timeout is None:
+            return self._reap(0)
+        end = time.monotonic() + timeout
+        while self.poll() is None:
+            if time.monotonic() > end:
+                raise subprocess.TimeoutExpired(f"worker {self.pid}", timeout)
+            time.sleep(0.01)
+        return self.returncode
+
+    def kill(self) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, signal.SIGKILL)
+
+
 class LocalRunner:
     """A pool of ``workers`` persistent worker processes, each fed one run at a time.
 
-    A worker that dies is replaced; only the run it held is retried (``retries`` times)."""
+    A worker that dies is replaced; only the run it held is retried (``retries`` times).  With
+    ``fork`` (the default on Linux) the first workers are forked from this process before any
+    of the runner's threads start; replacements are fresh interpreters."""
 
-    def __init__(self, workers: int = 2, retries: int = 1, log_dir: Path | None = None):
+    def __init__(self, workers: int = 2, retries: int = 1, log_dir: Path | None = None,
+                 fork: bool | None = None):
         self.workers = max(1, int(workers))
         self.retries = int(retries)
         self.log_dir = Path(log_dir) if log_dir else None
-        self._procs: dict[int, subprocess.Popen] = {}
+        self.fork = sys.platform.startswith("linux") if fork is None else bool(fork)
+        self._procs: dict[int, subprocess.Popen | ForkedWorker] = {}
+
+    def _err_path(self, slot: int) -> Path | None:
+        if self.log_dir is None:
+            return None
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        return self.log_dir / f"worker-{slot}.log"
+
+    def _fork(self, slot: int) -> ForkedWorker:
+        inherited = [fd for p in self._procs.values() if isinstance(p, ForkedWorker) for fd in p.fds()]
+        proc = ForkedWorker(self._err_path(slot), inherited)
+        self._procs[slot] = proc
+        return proc
 
     def _start(self, slot: int) -> subprocess.Popen:
-        err = subprocess.DEVNULL
-        if self.log_dir is not None:
-            self.log_dir.mkdir(parents=True, exist_ok=True)
-            err = open(self.log_dir / f"worker-{slot}.log", "a")
+        path = self._err_path(slot)
+        err = open(path, "a") if path else subprocess.DEVNULL
         proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, text=True,
                                 bufsize=1)
         if err is not subprocess.DEVNULL:
@@ -89,8 +181,7 @@ class LocalRunner:
                 if count[0] == len(payloads):
                     done.set()
 
-        def slot_loop(slot):
-            proc = None
+        def slot_loop(slot, proc=None):
             while not done.is_set():
                 try:
                     i, attempt, reasons = todo.get(timeout=0.1)
@@ -121,8 +212,9 @@ class LocalRunner:
                 except subprocess.TimeoutExpired:
                     proc.kill()
 
-        threads = [threading.Thread(target=slot_loop, args=(s,), daemon=True)
-                   for s in range(min(self.workers, len(payloads)))]
+        slots = range(min(self.workers, len(payloads)))
+        first = [self._fork(s) if self.fork else None for s in slots]  # before any thread of ours runs
+        threads = [threading.Thread(target=slot_loop, args=(s, first[s]), daemon=True) for s in slots]
         for t in threads:
             t.start()
         try:
