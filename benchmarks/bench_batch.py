@@ -1,6 +1,6 @@
 """Batch speed-up: 20 quarter-car runs serially in one process against 2 (and 1) local workers.
 
-    python benchmarks/bench_batch.py [--runs 20] [--stop-time 5] [--workers 2]
+    python benchmarks/bench_batch.py [--runs 20] [--stop-time 5] [--workers 2] [--repeat 3]
 
 Serial: the same work as a batch run (write the run's orchestration, simulate with logging,
 read the log back, compute the metrics, write result.json) done one after another in this
@@ -15,6 +15,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import sys
 import tempfile
 import time
@@ -33,6 +34,7 @@ def main():
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--stop-time", type=float, default=5.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
 
     from cosim import fmubuild
@@ -51,38 +53,47 @@ def main():
     steps = a.runs * round(a.stop_time / 1e-3)
 
     load0 = os.getloadavg()[0]
-    # the batches first, so that this process has loaded no FMU when the runner forks its workers
-    times, cpus, phases, metrics = {}, {}, {}, {}
-    for w in sorted({1, a.workers}):
-        c0, e0, t0 = cpu(resource.RUSAGE_CHILDREN), time.time(), time.perf_counter()
-        res = batch.run(b, tmp / f"batch{w}", workers=w, progress=False)
-        times[w] = time.perf_counter() - t0
-        cpus[w] = cpu(resource.RUSAGE_CHILDREN) - c0
-        assert res.failed == 0 and res.skipped == 0
-        metrics[w] = [r["metrics"] for r in res.rows]
-        starts = [json.loads((tmp / f"batch{w}" / "runs" / r.key / "worker.json").read_text())["started"]
-                  for r in b.runs]
-        ends = [s + r["wall_time_s"] for s, r in zip(starts, res.rows)]
-        phases[w] = (min(starts) - e0, e0 + times[w] - max(ends))
+    serial, times, cpus, phases = [], {w: [] for w in sorted({1, a.workers})}, {}, {}
+    for rep in range(a.repeat):
+        # the batches first, so that this process has loaded no FMU when the runner forks its workers
+        metrics = {}
+        for w in times:
+            c0, e0, t0 = cpu(resource.RUSAGE_CHILDREN), time.time(), time.perf_counter()
+            res = batch.run(b, tmp / f"batch{w}_{rep}", workers=w, progress=False)
+            times[w].append(time.perf_counter() - t0)
+            cpus.setdefault(w, []).append(cpu(resource.RUSAGE_CHILDREN) - c0)
+            assert res.failed == 0 and res.skipped == 0
+            metrics[w] = [r["metrics"] for r in res.rows]
+            starts = [json.loads((tmp / f"batch{w}_{rep}" / "runs" / r.key / "worker.json").read_text())["started"]
+                      for r in b.runs]
+            ends = [st + r["wall_time_s"] for st, r in zip(starts, res.rows)]
+            phases.setdefault(w, []).append((min(starts) - e0, e0 + times[w][-1] - max(ends)))
+        payloads = [r.payload(tmp / f"serial_{rep}" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
+        c0, t0 = cpu(resource.RUSAGE_SELF), time.perf_counter()
+        rows = [execute(p) for p in payloads]
+        serial.append(time.perf_counter() - t0)
+        cpus.setdefault(0, []).append(cpu(resource.RUSAGE_SELF) - c0)
+        assert all(r["status"] == "ok" for r in rows)
+        assert all(m == [r["metrics"] for r in rows] for m in metrics.values())
 
-    payloads = [r.payload(tmp / "serial" / r.key, b.metrics, b.metrics_key, None) for r in b.runs]
-    c0, t0 = cpu(resource.RUSAGE_SELF), time.perf_counter()
-    rows = [execute(p) for p in payloads]
-    serial = time.perf_counter() - t0
-    cpus[0] = cpu(resource.RUSAGE_SELF) - c0
-    assert all(r["status"] == "ok" for r in rows)
-    assert all(m == [r["metrics"] for r in rows] for m in metrics.values())
-
+    med = statistics.median
+    s_med = med(serial)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"load average before {load0:.2f}, after {os.getloadavg()[0]:.2f} (other processes share the cores)")
-    print(f"{a.runs} runs x {a.stop_time:g} s at h = 1 ms ({steps} steps in all), logging every signal")
+    print(f"{a.runs} runs x {a.stop_time:g} s at h = 1 ms ({steps} steps in all), logging every signal; "
+          f"{a.repeat} repetitions, each batch then serial; medians, ratio = median of the repetitions' ratios")
     print("(CPU: seconds of CPU the runs got; CPU/wall: cores they had on average)")
-    print(f"serial, one process       {serial:8.2f} s   {1e6 * serial / steps:7.1f} µs/step   ratio 1.00   "
-          f"CPU {cpus[0]:6.2f} s, CPU/wall {cpus[0] / serial:.2f}")
-    for w, t in times.items():
+    print(f"serial, one process       {s_med:8.2f} s   {1e6 * s_med / steps:7.1f} µs/step   ratio 1.00   "
+          f"CPU {med(cpus[0]):6.2f} s, CPU/wall {med(cpus[0]) / s_med:.2f}   "
+          f"(all: {', '.join(f'{x:.2f}' for x in serial)} s)")
+    for w, ts in times.items():
+        t = med(ts)
+        ratios = [x / y for x, y in zip(ts, serial)]
         print(f"batch, {w} worker process{'es' if w > 1 else '  '} {t:8.2f} s   {1e6 * t / steps:7.1f} µs/step   "
-              f"ratio {t / serial:.2f}   CPU {cpus[w]:6.2f} s, CPU/wall {cpus[w] / t:.2f}   "
-              f"(first run started after {phases[w][0]:.2f} s; summary written {phases[w][1]:.2f} s after the last run)")
+              f"ratio {med(ratios):.2f}   CPU {med(cpus[w]):6.2f} s, CPU/wall {med(cpus[w]) / t:.2f}   "
+              f"(ratios {', '.join(f'{r:.2f}' for r in ratios)}; first run started after "
+              f"{med(p[0] for p in phases[w]):.2f} s, summary written {med(p[1] for p in phases[w]):.2f} s "
+              f"after the last run)")
     sys.stdout.flush()
     os._exit(0)  # skip interpreter teardown: see cosim.cli.entry
 
