@@ -128,6 +128,31 @@ def test_bad_batch_file_is_one_line(tmp_path, built_fmus):
     assert r.returncode == 2 and "metrics[0].fn" in r.stderr and "rms" in r.stderr
 
 
+def test_derived_columns_from_run_values_base_and_fmu_defaults(tmp_path, built_fmus):
+    from fmpy import read_model_description
+
+    from cosim import fmubuild
+
+    spec = dict(set={"stop_time": 0.01}, cases=[{"name": "a", "set": {"strut.b": 2.0}}],
+                grid={"stru[t].b": [4.0, 6.0]}, metrics=METRICS[:1],
+                derived={"b2": "2 * strut.b", "zeta": "strut.c / (2 * (body.m * strut.k) ** 0.5)",
+                         "tyre_F": "-tyre.F_static / 1000 + 1"})
+    out = tmp_path / "out"
+    r = cosim_cli("batch", write_batch(tmp_path, **spec), "-o", out, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(out / "summary.parquet").to_pylist()
+    assert [x["b2"] for x in rows] == [8.0, 12.0]  # the grid's glob is applied after the case
+    assert all(x["zeta"] == pytest.approx(1500.0 / (2 * np.sqrt(317.5 * 22000.0)), rel=1e-12) for x in rows)
+    md = read_model_description(str(fmubuild.builtin_fmu("tyre")))
+    f_default = float(next(v.start for v in md.modelVariables if v.name == "F_static"))
+    assert f_default > 0.0 and [x["tyre_F"] for x in rows] == [-f_default / 1000 + 1] * 2
+    for bad, words in (("strut.bb * 2", "no parameter 'bb'"), ("__import__('os')", "is not allowed"),
+                       ("strut.network * 2", "expected a number")):
+        r = cosim_cli("batch", write_batch(tmp_path, **dict(spec, derived={"x": bad})), "-o", out)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert "derived.x" in r.stderr and words in r.stderr, r.stderr
+
+
 def children(pid: int) -> set[int]:
     out = set()
     for task in Path(f"/proc/{pid}/task").iterdir():

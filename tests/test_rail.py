@@ -6,6 +6,7 @@ linear model of the car (tests/reference.py, written from the equations, not fro
 import json
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from scipy.integrate import quad
 
@@ -147,7 +148,7 @@ def test_four_axle_flagship_batch_reduced_local_and_dask_agree(built_fmus, tmp_p
     spec["orchestration"] = str(ORCH / spec["orchestration"])
     spec["cases"] = [c for c in spec["cases"] if c["name"] in ("S1", "S2")]
     spec["grid"] = {"rail[1-4].lambda": [0.5], "track.speed": [33.5]}
-    spec["set"] = {"step_size": 1e-3, "track.run_length": 60.0}
+    spec["set"]["track.run_length"] = 60.0
     for m in spec["metrics"]:
         m["window"] = [0.5, None]
     path = tmp_path / "b.json"
@@ -160,6 +161,8 @@ def test_four_axle_flagship_batch_reduced_local_and_dask_agree(built_fmus, tmp_p
     assert [r["status"] for r in local.rows] == ["ok", "ok"] == [r["status"] for r in dask.rows]
     for a, d in zip(local.rows, dask.rows):
         assert a["metrics"] == d["metrics"]  # bit for bit
+    pys = {x["case"]: x["primary_yaw_stiffness"] for x in pq.read_table(tmp_path / "local" / "summary.parquet").to_pylist()}
+    assert pys == pytest.approx({"S1": 15.00e6, "S2": 7.99e6}, rel=1e-9)  # 003 Table 2, PYS (abs)
     s1, s2 = (r["metrics"] for r in local.rows)
     assert s1["rms_floor1_lateral"] > 0.0 and s2["rms_floor1_lateral"] != s1["rms_floor1_lateral"]
     log = read(tmp_path / "local" / "runs" / local.rows[1]["run"] / "run.mcap", signals=["body.floor1.y.a"])

@@ -329,16 +329,20 @@ def four_axle_batch() -> dict:
         "description": ("The 003 paper's study: the four-axle vehicle with primary lateral layouts S1 (default), "
                         "S1_b, S2, S3 and S4 (Table 2) × conicity 0.1, 0.3, 0.5 × speed 11.2, 22.4, 33.5 m/s on "
                         "the 5 km track. The summary gives RMS carbody lateral acceleration at the floor above "
-                        "each bogie and, in the *_rel columns, relative to the default layout S1 in the same "
-                        "case; each case's description gives the layout's primary yaw stiffness "
-                        "(PYS = 2a²·k_x, a = 1 m). 45 runs of 148–443 s simulated each at h = 0.5 ms (the creep "
-                        "damping at 11.2 m/s needs it). Run with: cosim batch orchestrations/batch_four_axle.json"),
+                        "each bogie, in the *_rel columns relative to the default layout S1 in the same case, "
+                        "and each layout's primary yaw stiffness (column primary_yaw_stiffness, "
+                        "PYS = 2·b1²·k_x [N·m/rad], b1 = 1 m). 45 runs of 148–443 s simulated each, "
+                        "Gauss-Seidel at h = 1 ms with first-order extrapolation: the contacts then see the "
+                        "wheelsets' new state, so the creep damping at 11.2 m/s (which makes Jacobi diverge at "
+                        "1 ms) stays stable; on 15 s sections it gives the RMS floor accelerations of Jacobi at "
+                        "h = 0.5 ms within 0.05 %. Run with: cosim batch orchestrations/batch_four_axle.json"),
         "orchestration": "four_axle_S1.json",
-        "set": {"step_size": 5e-4},
+        "set": {"step_size": 1e-3, "algorithm.name": "gauss-seidel", "algorithm.extrapolation": 1},
         "cases": cases,
         "grid": {"rail[1-4].lambda": [0.1, 0.3, 0.5], "track.speed": [11.2, 22.4, 33.5]},
         "reference": "S1",
         "metrics": [{"name": "rms_floor1_lateral", "fn": "rms", "signal": "body.floor1.y.a", "window": [5.0, None]},
                     {"name": "rms_floor2_lateral", "fn": "rms", "signal": "body.floor2.y.a", "window": [5.0, None]}],
         "log": "metrics",
+        "derived": {"primary_yaw_stiffness": "2 * bogie1.b1**2 * p1l.k_x"},
     }

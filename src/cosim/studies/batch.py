@@ -12,11 +12,13 @@ BATCH.json (paths relative to the file)::
      "track": {"kind": "iso8608", "class": "C"},                 # or "seed_parameter": "rig.seed"
      "metrics": [{"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a", "window": [1, null]}],
      "log": "all" | "metrics",                                   # what each run's MCAP keeps
-     "reference": "S1"}                                          # a case: adds <metric>_rel columns
+     "reference": "S1",                                          # a case: adds <metric>_rel columns
+     "derived": {"pys": "2 * bogie1.b1**2 * p1l.k_x"}}           # columns computed from parameters
 
 The runs are the product cases × grid × sample × seeds (each factor optional); later factors
 override earlier ones.  With ``reference`` (a case name) the summary also gives each metric
 relative to the reference case's run at the same grid point, sample and seed (``<metric>_rel``).
+``derived`` columns are arithmetic of each run's parameters (:mod:`cosim.studies.derived`).
 A value's key is a ``--set`` path or an orchestration JSON path (see
 :mod:`cosim.studies.plan`).  The output folder holds ``runs/<key>/`` per run (orchestration,
 road, ``run.mcap``, ``result.json``) and ``summary.csv`` / ``summary.parquet`` built from the
@@ -36,12 +38,13 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import CosimError
+from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
 from cosim.studies import plan
 from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
 
 KEYS = {"description", "orchestration", "set", "cases", "grid", "sample", "seeds", "seed_parameter", "track",
-        "metrics", "log", "reference"}
+        "metrics", "log", "reference", "derived"}
 FIXED_COLUMNS = ["index", "case", "seed"]
 TAIL_COLUMNS = ["status", "error", "attempts", "wall_time_s", "run", "log"]
 
@@ -187,6 +190,17 @@ def load(path) -> Batch:
         values = {**common, **cset, **point, **sample}
         runs.append(plan.make_run(len(runs), case, values, seed, base_raw, track_spec, seed_parameter, str(path)))
     vkeys = [k for k in keys if any(k in r.values for r in runs)]
+    derived = spec.get("derived", {})
+    if not isinstance(derived, dict):
+        raise CosimError(f"{path}: derived: expected {{\"column\": \"expression of INSTANCE.PARAM\"}}")
+    for name, expr in derived.items():
+        where = f"{path}: derived.{name}"
+        if name in vkeys or name in FIXED_COLUMNS + TAIL_COLUMNS or name in {m["name"] for m in metric_specs}:
+            raise CosimError(f"{where}: the name is already a column of the summary")
+        tree = _derived.parse(expr, base, where)
+        for r in runs:
+            r.extra.setdefault("derived", {})[name] = _derived.evaluate(tree, r.values, base, where)
+    vkeys += list(derived)
     reference = None
     if "reference" in spec:
         names = [c for c, _ in case_list]
@@ -283,6 +297,8 @@ def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: i
     t0 = time.perf_counter()
     runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
     rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
+    for r, row in zip(batch.runs, rows):
+        row["derived"] = r.extra.get("derived", {})
     result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0,
                          batch.reference)
     write_summary(result, batch.value_keys, [m["name"] for m in batch.metrics])
@@ -304,7 +320,7 @@ def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base
             except ValueError:
                 pass
         rec = {"index": r["index"], "case": r["case"], "seed": r["seed"]}
-        rec.update({k: r["values"].get(k) for k in value_keys})
+        rec.update({k: r["values"].get(k, r.get("derived", {}).get(k)) for k in value_keys})
         rec.update({m: r["metrics"].get(m) for m in metric_names})
         if reference:
             ref = rows[reference[r["index"]]]["metrics"]
