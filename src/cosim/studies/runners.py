@@ -54,6 +54,16 @@ def died_row(payload: dict, attempt: int, reasons: list[str]) -> dict:
     return row
 
 
+def _above_stdio(fd: int) -> int:
+    import fcntl  # POSIX; only the fork path (Linux) gets here
+
+    if fd > 2:
+        return fd
+    high = fcntl.fcntl(fd, fcntl.F_DUPFD, 3)
+    os.close(fd)
+    return high
+
+
 class ForkedWorker:
     """A worker process forked from this one, serving runs on a pipe pair like the subprocess
     worker; the parts of :class:`subprocess.Popen` the runner uses (stdin, stdout, poll, wait, kill).
@@ -62,9 +72,10 @@ class ForkedWorker:
     worker sees the end of its own input when the runner closes it."""
 
     def __init__(self, err_path: Path | None, inherited: list[int]):
-        r_in, w_in = os.pipe()
-        r_out, w_out = os.pipe()
-        err = os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        # above 0-2 even when this process runs with a standard stream closed, so that the
+        # child's dup2 onto 0, 1 and 2 never overwrites one of them
+        r_in, w_in, r_out, w_out = (_above_stdio(fd) for fd in (*os.pipe(), *os.pipe()))
+        err = _above_stdio(os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644))
         for f in (sys.stdout, sys.stderr):
             f.flush()
         pid = os.fork()
