@@ -165,9 +165,12 @@ def test_four_axle_flagship_batch_reduced_local_and_dask_agree(built_fmus, tmp_p
     assert pys == pytest.approx({"S1": 15.00e6, "S2": 7.99e6}, rel=1e-9)  # 003 Table 2, PYS (abs)
     s1, s2 = (r["metrics"] for r in local.rows)
     assert s1["rms_floor1_lateral"] > 0.0 and s2["rms_floor1_lateral"] != s1["rms_floor1_lateral"]
-    log = read(tmp_path / "local" / "runs" / local.rows[1]["run"] / "run.mcap", signals=["body.floor1.y.a"])
-    a = log["body.floor1.y.a"][log.time >= 0.5]
-    assert s2["rms_floor1_lateral"] == pytest.approx(float(np.sqrt(np.mean(a ** 2))), rel=1e-9)
+    log = read(tmp_path / "local" / "runs" / local.rows[1]["run"] / "run.mcap",
+               signals=["body.floor1.y.a", "body.floor2.y.a"])
+    a1, a2 = (log[f"body.floor{i}.y.a"][log.time >= 0.5] for i in (1, 2))
+    assert s2["rms_floor1_lateral"] == pytest.approx(float(np.sqrt(np.mean(a1 ** 2))), rel=1e-9)
+    both = (np.sqrt(np.mean(a1 ** 2)) + np.sqrt(np.mean(a2 ** 2))) / 2  # 003: the mean over both bogies
+    assert s2["rms_floor_lateral"] == pytest.approx(float(both), rel=1e-9)
 
 
 def test_contact_flange_gravitational_stiffness_and_saturation_at_start(built_fmus, tmp_path):

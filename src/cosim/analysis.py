@@ -10,6 +10,12 @@ def rms(x) -> float:
     return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
 
 
+def mean_rms(*signals) -> float:
+    """Mean of the RMS values of several signals: the 003 paper's ride comfort, the average of the
+    RMS carbody lateral accelerations at floor level above each bogie [m/s²]."""
+    return float(np.mean([rms(x) for x in signals])) if signals else float("nan")
+
+
 def peak(x) -> float:
     """Largest absolute value of ``x``."""
     x = np.asarray(x, dtype=float)

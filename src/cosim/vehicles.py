@@ -329,7 +329,8 @@ def four_axle_batch() -> dict:
         "description": ("The 003 paper's study: the four-axle vehicle with primary lateral layouts S1 (default), "
                         "S1_b, S2, S3 and S4 (Table 2) × conicity 0.1, 0.3, 0.5 × speed 11.2, 22.4, 33.5 m/s on "
                         "the 5 km track. The summary gives RMS carbody lateral acceleration at the floor above "
-                        "each bogie, in the *_rel columns relative to the default layout S1 in the same case, "
+                        "each bogie and their mean (rms_floor_lateral, the paper's ride comfort measure), in the "
+                        "*_rel columns relative to the default layout S1 in the same case, "
                         "and each layout's primary yaw stiffness (column primary_yaw_stiffness, "
                         "PYS = 2·b1²·k_x [N·m/rad], b1 = 1 m). 45 runs of 148–443 s simulated each, "
                         "Gauss-Seidel at h = 1 ms with first-order extrapolation: the contacts then see the "
@@ -342,7 +343,9 @@ def four_axle_batch() -> dict:
         "grid": {"rail[1-4].lambda": [0.1, 0.3, 0.5], "track.speed": [11.2, 22.4, 33.5]},
         "reference": "S1",
         "metrics": [{"name": "rms_floor1_lateral", "fn": "rms", "signal": "body.floor1.y.a", "window": [5.0, None]},
-                    {"name": "rms_floor2_lateral", "fn": "rms", "signal": "body.floor2.y.a", "window": [5.0, None]}],
+                    {"name": "rms_floor2_lateral", "fn": "rms", "signal": "body.floor2.y.a", "window": [5.0, None]},
+                    {"name": "rms_floor_lateral", "fn": "mean_rms", "signal": ["body.floor1.y.a", "body.floor2.y.a"],
+                     "window": [5.0, None]}],
         "log": "metrics",
         "derived": {"primary_yaw_stiffness": "2 * bogie1.b1**2 * p1l.k_x"},
     }
