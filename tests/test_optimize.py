@@ -3,6 +3,7 @@ suspension deflection ≤ 0.11 m, checked against a direct grid over the monolit
 import json
 
 import numpy as np
+import pytest
 
 import reference
 from conftest import ORCH, cosim_cli
@@ -69,3 +70,63 @@ def test_bad_optimisation_file_is_one_line(tmp_path, built_fmus):
                                "constraints": [{"name": "d", "fn": "peak", "signal": "strut.deflection"}]}))
     r = cosim_cli("optimize", opt)
     assert r.returncode == 2 and "constraints[0]: expected a numeric bound" in r.stderr
+
+
+def test_smallest_inerter_within_comfort_limits_in_two_conditions(tmp_path, built_fmus):
+    """The 003 study's form on the quarter car: minimise the inertance b (an expression objective)
+    of S2 designs (design_set) with RMS body acceleration ≤ 96 % of the passive default's on a soft
+    tyre and ≤ 90 % on a stiff one (a condition's own bound), checked against the monolithic
+    model: the smallest feasible b by root finding over b of min over c of the worse condition."""
+    from scipy.optimize import brentq, minimize_scalar
+
+    t = np.arange(0.0, STOP + 5e-4, 1e-3)
+    rms = lambda b, c, kt: np.sqrt(np.mean(reference.parallel(MS, MU, K, c, b, kt, 0.1, t)[0] ** 2))  # noqa: E731
+    bound = {150000.0: 0.96, 250000.0: 0.90}
+    passive = {kt: rms(0.0, 1500.0, kt) for kt in bound}
+    worst = lambda b, c: max(rms(b, c, kt) / (lim * passive[kt]) for kt, lim in bound.items())  # noqa: E731
+    best_c = lambda b: minimize_scalar(lambda c: worst(b, c), bounds=(500.0, 1500.0), method="bounded",  # noqa: E731
+                                       options={"xatol": 1.0}).fun
+    b_star = brentq(lambda b: best_c(b) - 1.0, 0.0, 6.0, xtol=1e-3)
+    assert 0.5 < b_star < 5.0 and worst(0.0, 1500.0) > 1.0  # the limits need an inerter
+
+    opt = tmp_path / "opt.json"
+    opt.write_text(json.dumps({
+        "orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+        "set": {"stop_time": STOP, "algorithm.extrapolation": 1, "strut.network": "S1", "strut.c": 1500.0},
+        "design_set": {"strut.network": "S2"},
+        "parameters": {"strut.b": [0, 6], "strut.c": [500, 1500]},
+        "objective": {"name": "inertance", "expr": "strut.b"},
+        "constraints": [{"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a", "max_relative": 0.96}],
+        "conditions": [{"name": "soft", "set": {"tyre.k": 150000.0}},
+                       {"name": "stiff", "set": {"tyre.k": 250000.0}, "bounds": {"rms_acc": {"max_relative": 0.90}}}],
+        "optimizer": {"maxiter": 12, "popsize": 8, "seed": 2, "tol": 1e-6}}))
+    out = tmp_path / "out"
+    r = cosim_cli("optimize", opt, "-o", out, "--no-progress")
+    assert r.returncode == 0, r.stderr + r.stdout
+    best = json.loads((out / "best.json").read_text())["instances"]["strut"]["parameters"]
+    assert best["network"] == "S2"
+    b, c = best["b"], best["c"]
+    assert worst(b, c) <= 1.003  # feasible in both conditions (co-simulation error allowed)
+    assert b_star * 0.97 - 0.02 <= b <= b_star * 1.1 + 0.05, (b, c, b_star)
+    progress = [json.loads(line) for line in (out / "progress.jsonl").read_text().splitlines()]
+    default = progress[0]["default"]
+    for cond, kt in (("soft", 150000.0), ("stiff", 250000.0)):  # the default is the passive strut
+        assert default[f"rms_acc[{cond}]"] == pytest.approx(passive[kt], rel=2e-3)
+    assert default["inertance"] == 6.0  # the base's b, which the passive default carries unused
+
+
+def test_bad_condition_is_one_line(tmp_path, built_fmus):
+    opt = tmp_path / "opt.json"
+    spec = {"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+            "parameters": {"strut.c": [500, 4000]},
+            "objective": {"name": "b", "expr": "strut.b"},
+            "constraints": [{"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a", "max_relative": 1.0}],
+            "conditions": [{"name": "soft", "set": {"tyre.k": 1.5e5}, "bounds": {"rms": {"max": 1}}}]}
+    opt.write_text(json.dumps(spec))
+    r = cosim_cli("optimize", opt)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "conditions[0].bounds.rms: no constraint 'rms'; constraints are rms_acc" in r.stderr
+    spec["conditions"] = [{"name": "soft", "set": {"tyre.kk": 1.5e5}}]
+    opt.write_text(json.dumps(spec))
+    r = cosim_cli("optimize", opt)
+    assert r.returncode == 2 and "conditions[0].set" in r.stderr and "no parameter 'kk'" in r.stderr

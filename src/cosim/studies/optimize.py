@@ -14,7 +14,20 @@ OPT.json (paths relative to the file)::
 
 Constraints bound a metric by ``max`` / ``min`` or relative to the default design (the base
 orchestration with ``set``): ``max_relative`` / ``min_relative`` (e.g. 003: RMS acceleration
-≤ 1.1 × default).  The optimiser is scipy's differential evolution; each generation's designs
+≤ 1.1 × default).
+
+The 003 study's form, a design quantity minimised under comfort limits in several running
+conditions, is written with three more keys::
+
+     "objective": {"name": "pys", "expr": "2 * bogie1.b1**2 * p1l.k_x"},   # parameters only, no run
+     "design_set": {"p[1-4][lr].network_y": "k || (k2 + (c || b))"},   # candidates only, not the default
+     "conditions": [{"name": "0.5 at 33.5", "set": {"rail[1-4].lambda": 0.5, "track.speed": 33.5},
+                     "bounds": {"rms_floor": {"max_relative": 1.0}}}, ...]
+
+Every design is run once per condition; each constraint holds in every condition, relative to
+the default design in the same condition, with the condition's ``bounds`` in place of the
+constraint's own where given.  A metric objective is the mean over the conditions; an ``expr``
+objective is arithmetic of the design's parameters (:mod:`cosim.studies.derived`).  The optimiser is scipy's differential evolution; each generation's designs
 are one batch through the local or Dask runner (``workers=`` map), every evaluation a logged,
 resumable run in ``OUT/runs``.  An infeasible design scores above the default design's
 objective, more the more it violates; a failed run scores 100 × that.  Progress goes to
@@ -27,18 +40,20 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from cosim.errors import CosimError
 from cosim.studies import batch as _batch
+from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
 from cosim.studies import plan
 
-KEYS = {"description", "orchestration", "set", "parameters", "objective", "constraints", "track", "seed",
-        "optimizer", "log"}
+KEYS = {"description", "orchestration", "set", "design_set", "parameters", "objective", "constraints",
+        "conditions", "track", "seed", "optimizer", "log"}
+CONDITION_KEYS = {"name", "set", "bounds"}
 BOUND_KEYS = ("max", "min", "max_relative", "min_relative")
 OPTIMIZER_KEYS = {"maxiter", "popsize", "seed", "tol", "atol", "mutation", "recombination", "init"}
 
@@ -56,11 +71,19 @@ class Study:
     track: dict | None
     seed: int | None
     optimizer: dict
+    design_set: dict = field(default_factory=dict)
+    conditions: list = field(default_factory=lambda: [("", {}, {})])  # (name, values, bounds by constraint)
+    objective_expr: object = None  # parsed "expr" objective, or None for a metric objective
 
     @property
     def metric_specs(self) -> list[dict]:
         strip = lambda c: {k: v for k, v in c.items() if k not in BOUND_KEYS}  # noqa: E731
-        return [self.objective, *(strip(c) for c in self.constraints)]
+        own = [] if self.objective_expr is not None else [self.objective]
+        return [*own, *(strip(c) for c in self.constraints)]
+
+    def label(self, name: str, condition: str) -> str:
+        """Name of a metric in one condition in the flat results (``name[condition]``)."""
+        return f"{name}[{condition}]" if len(self.conditions) > 1 or condition else name
 
 
 @dataclass
@@ -100,9 +123,21 @@ def load(path) -> Study:
         bounds[k] = (float(b[0]), float(b[1]))
     for k in [*common, *bounds]:
         plan.check_key(k, base, str(path))
+    design_set = spec.get("design_set", {})
+    if not isinstance(design_set, dict):
+        raise CosimError(f"{path}: design_set: expected an object of {{\"instance.param\": value}}")
+    for k in design_set:
+        plan.check_key(k, base, f"{path}: design_set")
     if "objective" not in spec:
-        raise CosimError(f"{path}: objective: expected a metric spec {{\"name\", \"fn\", \"signal\"}}")
-    objective = _metrics.check(spec["objective"], f"{path}: objective")
+        raise CosimError(f"{path}: objective: expected a metric spec {{\"name\", \"fn\", \"signal\"}} "
+                         f"or {{\"name\", \"expr\"}}")
+    objective, objective_expr = spec["objective"], None
+    if isinstance(objective, dict) and "expr" in objective:
+        if set(objective) != {"name", "expr"} or not isinstance(objective["name"], str):
+            raise CosimError(f"{path}: objective: an expression objective is {{\"name\", \"expr\"}}, got {objective!r}")
+        objective_expr = _derived.parse(objective["expr"], base, f"{path}: objective.expr")
+    else:
+        objective = _metrics.check(objective, f"{path}: objective")
     constraints = spec.get("constraints", [])
     if not isinstance(constraints, list):
         raise CosimError(f"{path}: constraints: expected a list")
@@ -118,8 +153,11 @@ def load(path) -> Study:
     if len(set(names)) != len(names):
         raise CosimError(f"{path}: objective and constraint names must be unique, got {names}")
     for i, m in enumerate([objective, *constraints]):
+        if i == 0 and objective_expr is not None:
+            continue
         for s in _metrics.signals(m):
             _batch.check_signal(s, base, f"{path}: {'objective' if i == 0 else f'constraints[{i - 1}]'}.signal")
+    conditions = _conditions(spec.get("conditions"), base, [c["name"] for c in constraints], path)
     opt = spec.get("optimizer", {})
     if not isinstance(opt, dict) or set(opt) - OPTIMIZER_KEYS:
         raise CosimError(f"{path}: optimizer: expected an object with keys among {', '.join(sorted(OPTIMIZER_KEYS))}")
@@ -127,16 +165,54 @@ def load(path) -> Study:
     if seed is not None and not isinstance(seed, int):
         raise CosimError(f"{path}: seed: expected an integer")
     return Study(path, spec, base, plan.absolute_raw(base), common, bounds, objective, constraints,
-                 plan.check_track_spec(spec.get("track"), f"{path}: track"), seed, opt)
+                 plan.check_track_spec(spec.get("track"), f"{path}: track"), seed, opt, design_set, conditions,
+                 objective_expr)
 
 
-def violation(study: Study, metrics: dict, default: dict) -> float:
-    """Sum of relative constraint violations (0 when feasible)."""
+def _conditions(spec, base, constraint_names: list[str], path: Path) -> list:
+    """The running conditions: (name, values, bounds by constraint name); one unnamed by default."""
+    if spec is None:
+        return [("", {}, {})]
+    if not isinstance(spec, list) or not spec:
+        raise CosimError(f"{path}: conditions: expected a list of {{\"name\", \"set\", \"bounds\"}}")
+    out = []
+    for i, c in enumerate(spec):
+        where = f"{path}: conditions[{i}]"
+        if not isinstance(c, dict) or set(c) - CONDITION_KEYS or not isinstance(c.get("name"), str) or not c["name"]:
+            raise CosimError(f"{where}: expected {{\"name\": \"...\", \"set\": {{...}}, \"bounds\": {{...}}}}, "
+                             f"got {c!r}")
+        values = c.get("set", {})
+        if not isinstance(values, dict):
+            raise CosimError(f"{where}.set: expected an object of {{\"instance.param\": value}}")
+        for k in values:
+            plan.check_key(k, base, f"{where}.set")
+        bounds = c.get("bounds", {})
+        if not isinstance(bounds, dict):
+            raise CosimError(f"{where}.bounds: expected {{\"constraint name\": {{\"max_relative\": 1.0}}}}")
+        for name, b in bounds.items():
+            if name not in constraint_names:
+                raise CosimError(f"{where}.bounds.{name}: no constraint {name!r}; constraints are "
+                                 f"{', '.join(constraint_names) or 'none'}")
+            if not isinstance(b, dict) or not b or set(b) - set(BOUND_KEYS) or \
+                    not all(isinstance(x, (int, float)) for x in b.values()):
+                raise CosimError(f"{where}.bounds.{name}: expected numeric bounds among {', '.join(BOUND_KEYS)}")
+        out.append((c["name"], values, bounds))
+    names = [n for n, _, _ in out]
+    if len(set(names)) != len(names):
+        raise CosimError(f"{path}: conditions: names must be unique, got {names}")
+    return out
+
+
+def violation(study: Study, metrics: dict, default: dict, bounds: dict | None = None) -> float:
+    """Sum of relative constraint violations in one condition (0 when feasible); ``bounds``
+    replaces the bounds of the constraints it names."""
     v = 0.0
     for c in study.constraints:
         g = metrics.get(c["name"])
         if g is None or not np.isfinite(g):
             return float("inf")
+        if bounds and c["name"] in bounds:
+            c = {"name": c["name"], **bounds[c["name"]]}
         for kind in BOUND_KEYS:
             if kind not in c:
                 continue
@@ -148,7 +224,8 @@ def violation(study: Study, metrics: dict, default: dict) -> float:
 
 
 class Evaluator:
-    """The ``workers=`` map of differential evolution: one batch of runs per generation."""
+    """The ``workers=`` map of differential evolution: one batch of runs per generation (each
+    design once per condition)."""
 
     def __init__(self, study: Study, runner, out: Path, progress: bool):
         self.study, self.runner, self.out, self.progress = study, runner, out, progress
@@ -156,39 +233,71 @@ class Evaluator:
         self.mkey = _metrics.key(self.specs)
         self.log_signals = sorted({s for m in self.specs for s in _metrics.signals(m)})
         self.keys = list(study.bounds)
-        self.default: dict = {}
+        self.default: dict = {}  # condition -> metrics of the default design
+        self.default_objective = 0.0
         self.records: list[dict] = []
         self.generation = 0
 
-    def rows(self, designs: list[dict], desc: str) -> list[dict]:
-        runs = [plan.make_run(len(self.records) + i, desc, {**self.study.common, **d}, self.study.seed,
-                              self.study.base_raw, self.study.track, None, str(self.study.path))
-                for i, d in enumerate(designs)]
+    def rows(self, designs: list[dict], desc: str, default: bool = False) -> list[dict]:
+        """Per design: {condition: result row}."""
+        st = self.study
+        runs = []
+        for d in designs:
+            for cname, cvalues, _ in st.conditions:
+                values = {**st.common, **cvalues, **({} if default else st.design_set), **d}
+                runs.append(plan.make_run(len(runs), cname or desc, values, st.seed, st.base_raw, st.track, None,
+                                          str(st.path)))
         payloads = [r.payload((self.out / "runs" / r.key).resolve(), self.specs, self.mkey, self.log_signals)
                     for r in runs]
         rows, _ = _batch.execute(runs, payloads, self.runner, self.progress, desc=desc)
-        return rows
+        n = len(st.conditions)
+        return [{c[0]: rows[i * n + j] for j, c in enumerate(st.conditions)} for i in range(len(designs))]
 
-    def score(self, row: dict) -> float:
-        f0 = abs(self.default.get(self.study.objective["name"], 1.0)) or 1.0
-        if row["status"] != "ok":
-            return 100.0 * f0 + abs(self.default.get(self.study.objective["name"], 0.0))
-        f = row["metrics"][self.study.objective["name"]]
-        v = violation(self.study, row["metrics"], self.default)
+    def objective(self, design: dict, by_condition: dict, default: bool = False) -> float:
+        """The objective of a design: the mean over the conditions."""
+        st, vals = self.study, []
+        for cname, cvalues, _ in st.conditions:
+            if st.objective_expr is not None:
+                values = {**st.common, **cvalues, **({} if default else st.design_set), **design}
+                vals.append(_derived.evaluate(st.objective_expr, values, st.base, f"{st.path}: objective.expr"))
+            else:
+                vals.append(by_condition[cname]["metrics"][st.objective["name"]])
+        return float(np.mean(vals))
+
+    def flat(self, f: float, by_condition: dict) -> dict:
+        """The objective and each constraint metric in each condition, as one dict."""
+        out = {self.study.objective["name"]: f}
+        for cname, row in by_condition.items():
+            for c in self.study.constraints:
+                out[self.study.label(c["name"], cname)] = row["metrics"].get(c["name"])
+        return out
+
+    def violation(self, by_condition: dict) -> float:
+        return sum(violation(self.study, by_condition[c]["metrics"], self.default[c], b)
+                   for c, _, b in self.study.conditions)
+
+    def score(self, f: float | None, v: float) -> float:
+        f_def = self.default_objective
+        f0 = abs(f_def) or 1.0
+        if f is None:
+            return 100.0 * f0 + abs(f_def)
         if v == 0.0:
             return f
-        return max(f, self.default[self.study.objective["name"]]) + f0 * (1.0 + 10.0 * min(v, 1e6))
+        return max(f, f_def) + f0 * (1.0 + 10.0 * min(v, 1e6))
 
     def __call__(self, _func, population):
         designs = [{k: float(x) for k, x in zip(self.keys, xs)} for xs in population]
-        rows = self.rows(designs, f"generation {self.generation}")
-        scores = [self.score(r) for r in rows]
-        for d, r, s in zip(designs, rows, scores):
-            self.records.append({"generation": self.generation, "values": d, "status": r["status"],
-                                 "error": r["error"], "metrics": r["metrics"], "score": s,
-                                 "feasible": r["status"] == "ok" and violation(self.study, r["metrics"],
-                                                                                self.default) == 0.0,
-                                 "run": r["run"]})
+        scores = []
+        for d, by_c in zip(designs, self.rows(designs, f"generation {self.generation}")):
+            failed = [r for r in by_c.values() if r["status"] != "ok"]
+            f = None if failed else self.objective(d, by_c)
+            v = float("inf") if failed else self.violation(by_c)
+            scores.append(self.score(f, v))
+            self.records.append({"generation": self.generation, "values": d,
+                                 "status": failed[0]["status"] if failed else "ok",
+                                 "error": failed[0]["error"] if failed else None,
+                                 "metrics": {} if failed else self.flat(f, by_c), "score": scores[-1],
+                                 "feasible": not failed and v == 0.0, "run": [r["run"] for r in by_c.values()]})
         self.generation += 1
         return scores
 
@@ -219,6 +328,10 @@ def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Pat
     got = ", ".join(f"{k} = {v:.6g}" for k, v in metrics.items())
     raw["description"] = (f"Best design found by cosim optimize {study.path.name} ({study.spec.get('description', '')}"
                           f"): {shown}; metrics {got}. Base: {study.base.description}")
+    named = [c for c, _, _ in study.conditions if c]
+    if named:
+        raw["description"] += (f" Evaluated in the conditions {', '.join(named)} (this file keeps the base's); "
+                               f"metric[condition] as named there.")
     if study.track is not None:
         raw["description"] += (f" The optimisation ran on a generated ISO 8608 road (seed {study.seed}); this file "
                                f"keeps the base track.")
@@ -236,10 +349,14 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
     runner = _batch.make_runner(workers, scheduler, log_dir=out / "workers")
     ev = Evaluator(study, runner, out, progress)
     t0 = time.perf_counter()
-    default_row = ev.rows([{}], "default design")[0]
-    if default_row["status"] != "ok":
-        raise CosimError(f"{study.path}: the default design failed: {default_row['error']}")
-    ev.default = default_row["metrics"]
+    default_rows = ev.rows([{}], "default design", default=True)[0]
+    for cname, row in default_rows.items():
+        if row["status"] != "ok":
+            raise CosimError(f"{study.path}: the default design failed{f' in condition {cname!r}' if cname else ''}: "
+                             f"{row['error']}")
+    ev.default = {c: row["metrics"] for c, row in default_rows.items()}
+    ev.default_objective = ev.objective({}, default_rows, default=True)
+    default_flat = ev.flat(ev.default_objective, default_rows)
     log = open(out / "progress.jsonl", "w")
 
     def note(text, record):
@@ -248,8 +365,8 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
         log.flush()
         os.fsync(log.fileno())
 
-    note("default design: " + ", ".join(f"{k} = {v:.6g}" for k, v in ev.default.items()),
-         {"default": ev.default})
+    note("default design: " + ", ".join(f"{k} = {v:.6g}" for k, v in default_flat.items()),
+         {"default": default_flat})
 
     def callback(intermediate_result=None, *args):
         b = ev.best()
@@ -270,10 +387,11 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
     b = ev.best()
     if b is None:
         raise CosimError(f"{study.path}: every evaluation failed; see {out / 'runs'}")
-    path = write_design(study, {**study.common, **b["values"]}, b["metrics"],
+    path = write_design(study, {**study.common, **study.design_set, **b["values"]}, b["metrics"],
                         Path(output) if output else out / "best.json")
-    return OptimizeResult(b["values"], b["metrics"], b["feasible"], ev.default, len(ev.records) + 1, ev.generation,
-                          out, path, time.perf_counter() - t0, str(res.message))
+    return OptimizeResult(b["values"], b["metrics"], b["feasible"], default_flat,
+                          (len(ev.records) + 1) * len(study.conditions), ev.generation, out, path,
+                          time.perf_counter() - t0, str(res.message))
 
 
 def format_result(res: OptimizeResult) -> str:
