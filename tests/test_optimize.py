@@ -94,12 +94,12 @@ def test_smallest_inerter_within_comfort_limits_in_two_conditions(tmp_path, buil
         "orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
         "set": {"stop_time": STOP, "algorithm.extrapolation": 1, "strut.network": "S1", "strut.c": 1500.0},
         "design_set": {"strut.network": "S2"},
-        "parameters": {"strut.b": [0, 6], "strut.c": [500, 1500]},
+        "parameters": {"stru[t].b": [0, 6], "strut.c": [500, 1500]},  # a glob key, as p[1-4][lr].k_x in 003
         "objective": {"name": "inertance", "expr": "strut.b"},
         "constraints": [{"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a", "max_relative": 0.96}],
         "conditions": [{"name": "soft", "set": {"tyre.k": 150000.0}},
                        {"name": "stiff", "set": {"tyre.k": 250000.0}, "bounds": {"rms_acc": {"max_relative": 0.90}}}],
-        "optimizer": {"maxiter": 12, "popsize": 8, "seed": 2, "tol": 1e-6}}))
+        "optimizer": {"maxiter": 14, "popsize": 6, "seed": 2, "tol": 1e-6}}))
     out = tmp_path / "out"
     r = cosim_cli("optimize", opt, "-o", out, "--no-progress")
     assert r.returncode == 0, r.stderr + r.stdout
@@ -107,7 +107,7 @@ def test_smallest_inerter_within_comfort_limits_in_two_conditions(tmp_path, buil
     assert best["network"] == "S2"
     b, c = best["b"], best["c"]
     assert worst(b, c) <= 1.003  # feasible in both conditions (co-simulation error allowed)
-    assert b_star * 0.97 - 0.02 <= b <= b_star * 1.1 + 0.05, (b, c, b_star)
+    assert b_star * 0.97 - 0.02 <= b <= b_star * 1.06 + 0.02, (b, c, b_star)  # 1.334 against 1.282 kg
     progress = [json.loads(line) for line in (out / "progress.jsonl").read_text().splitlines()]
     default = progress[0]["default"]
     for cond, kt in (("soft", 150000.0), ("stiff", 250000.0)):  # the default is the passive strut

@@ -196,3 +196,21 @@ def test_contact_flange_gravitational_stiffness_and_saturation_at_start(built_fm
     sat = 0.1 * W / 2 * (beta - beta ** 2 / 3 + beta ** 3 / 27) if beta < 3 else 0.1 * W / 2
     assert log["contact.xi_x_l"][0] == pytest.approx(xi, rel=1e-9)
     assert abs(log["contact.Tx_l"][0]) == pytest.approx(sat, rel=1e-9)
+
+
+def test_four_axle_study_files_match_their_generators_and_table_2(built_fmus):
+    """The shipped 003 batch and optimisation files are what cosim.vehicles writes, and the
+    optimisation's objective gives the paper's PYS: 15.00 MN·m/rad for the default, 7.99 for S2."""
+    from cosim.studies import optimize
+
+    assert json.loads((ORCH / "batch_four_axle.json").read_text()) == json.loads(json.dumps(vehicles.four_axle_batch()))
+    assert json.loads((ORCH / "optimize_four_axle_S2.json").read_text()) == \
+        json.loads(json.dumps(vehicles.four_axle_optimize("S2")))
+    study = optimize.load(ORCH / "optimize_four_axle_S2.json")
+    assert len(study.conditions) == 9
+    strict = sorted(name for name, _, bounds in study.conditions if bounds)
+    assert strict == ["conicity 0.3 at 33.5 m/s", "conicity 0.5 at 33.5 m/s"]  # 003 Section 3.1: 100 %
+    ev = optimize.Evaluator(study, runner=None, out=None, progress=False)
+    assert ev.objective({}, {}, default=True) == pytest.approx(15.00e6, rel=1e-9)
+    s2 = next(c["set"] for c in json.loads((ORCH / "batch_four_axle.json").read_text())["cases"] if c["name"] == "S2")
+    assert ev.objective({k: s2[k] for k in study.bounds}, {}) == pytest.approx(7.99e6, rel=1e-9)

@@ -349,3 +349,41 @@ def four_axle_batch() -> dict:
         "log": "metrics",
         "derived": {"primary_yaw_stiffness": "2 * bogie1.b1**2 * p1l.k_x"},
     }
+
+
+def four_axle_optimize(layout: str = "S2") -> dict:
+    """The 003 optimisation as a ``cosim optimize`` file: the smallest primary yaw stiffness of an
+    inertance-integrated layout with the mean RMS floor lateral acceleration at most 110 % of the
+    default S1 vehicle's in each conicity × speed case (100 % at 33.5 m/s with conicity 0.3 and 0.5)."""
+    batch = four_axle_batch()
+    sus = four_axle_003(layout)["instances"]["p1l"]["parameters"]
+    conditions = []
+    for lam in (0.1, 0.3, 0.5):
+        for v in (11.2, 22.4, 33.5):
+            c = {"name": f"conicity {lam} at {v} m/s", "set": {"rail[1-4].lambda": lam, "track.speed": v}}
+            if v == 33.5 and lam >= 0.3:
+                c["bounds"] = {"rms_floor_lateral": {"max_relative": 1.0}}
+            conditions.append(c)
+    return {
+        "description": (f"The 003 paper's optimisation (Section 3.1) for layout {layout} "
+                        f"({NETWORKS_003[layout]}): minimise the primary yaw stiffness PYS = 2·b1²·k_x over the "
+                        "layout's lateral parameters and k_x, with the mean RMS carbody lateral acceleration at "
+                        "floor level above the bogies at most 110 % of the default S1 vehicle's in each of the "
+                        "nine conicity × speed cases, and at most 100 % at 33.5 m/s with conicity 0.3 and 0.5, "
+                        "on the 5 km track. The paper's optimum for this layout has PYS "
+                        f"{LAYOUTS_003[layout][4] / 1e6:.2f} MN·m/rad (Table 2). Each design is nine runs of "
+                        "148–443 s simulated, about 40 CPU-minutes, so a generation of 32 designs wants a Dask "
+                        "cluster (cosim optimize ... --scheduler tcp://HOST:8786). Run with: cosim optimize "
+                        f"orchestrations/optimize_four_axle_{layout}.json"),
+        "orchestration": batch["orchestration"],
+        "set": batch["set"],
+        "design_set": {"p[1-4][lr].network_y": NETWORKS_003[layout], "p[1-4][lr].k_y": sus["k_y"],
+                       "p[1-4][lr].k3_y": sus.get("k3_y", 0.0)},
+        "parameters": {"p[1-4][lr].k2_y": [1.0e6, 20.0e6], "p[1-4][lr].c_y": [1.0e3, 100.0e3],
+                       "p[1-4][lr].b_y": [0.0, 10.0e3], "p[1-4][lr].k_x": [0.5e6, 7.5e6]},
+        "objective": {"name": "primary_yaw_stiffness", "expr": batch["derived"]["primary_yaw_stiffness"]},
+        "constraints": [dict(next(m for m in batch["metrics"] if m["name"] == "rms_floor_lateral"),
+                             max_relative=1.1)],
+        "conditions": conditions,
+        "optimizer": {"maxiter": 30, "popsize": 8, "seed": 1, "tol": 0.001},
+    }

@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim import orchestration as _orch
 from cosim.errors import CosimError
 from cosim.studies import batch as _batch
 from cosim.studies import derived as _derived
@@ -314,8 +315,9 @@ def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Pat
         if plan.is_json_path(k, raw):
             plan.set_json_path(raw, k, v, str(study.path))
         else:
-            inst, param = k.split(".", 1)
-            raw["instances"][inst].setdefault("parameters", {})[param] = v
+            pattern, param = k.split(".", 1)
+            for inst in _orch.match_instances(pattern, raw["instances"]):  # p[1-4][lr].k_x: each of them
+                raw["instances"][inst].setdefault("parameters", {})[param] = v
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     here = output.parent.resolve()
@@ -395,11 +397,12 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
 
 
 def format_result(res: OptimizeResult) -> str:
-    lines = [f"{'':24s} {'default':>12s} {'best':>12s}"]
+    w = max(24, *(len(k) for k in [*res.best_metrics, *res.best_values]))
+    lines = [f"{'':{w}s} {'default':>12s} {'best':>12s}"]
     for k, v in res.best_metrics.items():
-        lines.append(f"{k:24s} {res.default_metrics.get(k, float('nan')):12.6g} {v:12.6g}")
+        lines.append(f"{k:{w}s} {res.default_metrics.get(k, float('nan')):12.6g} {v:12.6g}")
     for k, v in res.best_values.items():
-        lines.append(f"{k:24s} {'':>12s} {v:12.6g}")
+        lines.append(f"{k:{w}s} {'':>12s} {v:12.6g}")
     lines.append(f"{'feasible' if res.feasible else 'NO feasible design found'}; {res.evaluations} runs in "
                  f"{res.generations} generations, {res.wall_time:.1f} s ({res.message})")
     lines.append(f"best design: {res.output} (cosim run {res.output})")
