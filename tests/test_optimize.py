@@ -89,17 +89,14 @@ def test_smallest_inerter_within_comfort_limits_in_two_conditions(tmp_path, buil
     b_star = brentq(lambda b: best_c(b) - 1.0, 0.0, 6.0, xtol=1e-3)
     assert 0.5 < b_star < 5.0 and worst(0.0, 1500.0) > 1.0  # the limits need an inerter
 
+    spec = json.loads((ORCH / "optimize_quarter_car_two_tyres.json").read_text())  # the shipped example
+    assert spec["set"]["stop_time"] == STOP and spec["parameters"] == {"strut.b": [0, 6], "strut.c": [500, 1500]}
+    assert [(c["set"]["tyre.k"], c.get("bounds", {}).get("rms_body_acc", spec["constraints"][0])["max_relative"])
+            for c in spec["conditions"]] == list(bound.items())
+    spec["orchestration"] = str(ORCH / spec["orchestration"])
+    spec["parameters"] = {"stru[t].b": [0, 6], "strut.c": [500, 1500]}  # a glob key, as p[1-4][lr].k_x in 003
     opt = tmp_path / "opt.json"
-    opt.write_text(json.dumps({
-        "orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
-        "set": {"stop_time": STOP, "algorithm.extrapolation": 1, "strut.network": "S1", "strut.c": 1500.0},
-        "design_set": {"strut.network": "S2"},
-        "parameters": {"stru[t].b": [0, 6], "strut.c": [500, 1500]},  # a glob key, as p[1-4][lr].k_x in 003
-        "objective": {"name": "inertance", "expr": "strut.b"},
-        "constraints": [{"name": "rms_acc", "fn": "rms", "signal": "body.top.z.a", "max_relative": 0.96}],
-        "conditions": [{"name": "soft", "set": {"tyre.k": 150000.0}},
-                       {"name": "stiff", "set": {"tyre.k": 250000.0}, "bounds": {"rms_acc": {"max_relative": 0.90}}}],
-        "optimizer": {"maxiter": 14, "popsize": 6, "seed": 2, "tol": 1e-6}}))
+    opt.write_text(json.dumps(spec))
     out = tmp_path / "out"
     r = cosim_cli("optimize", opt, "-o", out, "--no-progress")
     assert r.returncode == 0, r.stderr + r.stdout
@@ -110,8 +107,8 @@ def test_smallest_inerter_within_comfort_limits_in_two_conditions(tmp_path, buil
     assert b_star * 0.97 - 0.02 <= b <= b_star * 1.06 + 0.02, (b, c, b_star)  # 1.334 against 1.282 kg
     progress = [json.loads(line) for line in (out / "progress.jsonl").read_text().splitlines()]
     default = progress[0]["default"]
-    for cond, kt in (("soft", 150000.0), ("stiff", 250000.0)):  # the default is the passive strut
-        assert default[f"rms_acc[{cond}]"] == pytest.approx(passive[kt], rel=2e-3)
+    for cond, kt in (("soft tyre", 150000.0), ("stiff tyre", 250000.0)):  # the default is the passive strut
+        assert default[f"rms_body_acc[{cond}]"] == pytest.approx(passive[kt], rel=2e-3)
     assert default["inertance"] == 6.0  # the base's b, which the passive default carries unused
 
 
