@@ -107,6 +107,14 @@ def match_instances(pattern: str, instances) -> list[str]:
     return [pattern] if pattern in instances else []
 
 
+def set_parameter(raw: dict, pattern: str, param: str, value) -> list[str]:
+    """Set ``param`` on every instance of ``raw`` that ``pattern`` names; return their names."""
+    names = match_instances(pattern, raw["instances"])
+    for name in names:
+        raw["instances"][name].setdefault("parameters", {})[param] = value
+    return names
+
+
 def parse_value(text: str):
     """Value of a ``--set`` override: number, true/false, or string."""
     low = text.strip().lower()
@@ -146,11 +154,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
             raise CosimError(f"--set {s!r}: expected INSTANCE.PARAM=VALUE")
         target, value = s.split("=", 1)
         inst, param = target.split(".", 1)
-        names = match_instances(inst, raw["instances"])
-        if not names:
+        if not set_parameter(raw, inst, param, parse_value(value)):  # a glob (rail*.lambda) sets each match
             raise CosimError(f"--set {s!r}: no instance {inst!r}; instances are {', '.join(raw['instances'])}")
-        for name in names:  # a glob pattern (rail*.lambda) sets every instance it matches
-            raw["instances"][name].setdefault("parameters", {})[param] = parse_value(value)
     for s in sources:
         name, _, value = s.partition("=")
         known = raw.get("sources", {})

@@ -133,13 +133,7 @@ def sample_values(spec, where: str) -> list[dict]:
 def load(path) -> Batch:
     """Read and check BATCH.json; expand it into runs (the base orchestration is validated once)."""
     path = Path(path)
-    spec = plan.read_json(path, "batch")
-    extra = set(spec) - KEYS
-    if extra:
-        raise CosimError(f"{path}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
-                         f"expected {', '.join(sorted(KEYS))}")
-    if "orchestration" not in spec or not isinstance(spec["orchestration"], str):
-        raise CosimError(f"{path}: orchestration: expected the path of the base orchestration JSON")
+    spec = plan.read_study(path, "batch", KEYS)
     base = plan.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
     base_raw = plan.absolute_raw(base)
 

@@ -18,7 +18,7 @@ import operator
 
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.studies.plan import TOP_LEVEL
+from cosim.studies.plan import is_json_path
 
 _BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
            ast.Pow: operator.pow}
@@ -70,17 +70,13 @@ def parameter(run_values: dict, base, inst: str, param: str, where: str) -> floa
     value, found = None, False
     for key, v in run_values.items():
         head, _, p = key.partition(".")
-        if p == param and not _is_json_path(head, base) and inst in _orch.match_instances(head, base.instances):
+        if p == param and not is_json_path(key, base.raw) and inst in _orch.match_instances(head, base.instances):
             value, found = v, True
     if not found:
         value = base.parameters(inst).get(param, base.fmus[inst].variables[param].start)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise CosimError(f"{where}: {inst}.{param} is {value!r} in this run; expected a number")
     return float(value)
-
-
-def _is_json_path(head: str, base) -> bool:
-    return head not in base.instances and head in TOP_LEVEL
 
 
 def evaluate(tree: ast.Expression, run_values: dict, base, where: str) -> float:

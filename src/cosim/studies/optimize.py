@@ -103,13 +103,7 @@ class OptimizeResult:
 
 def load(path) -> Study:
     path = Path(path)
-    spec = plan.read_json(path, "optimisation")
-    extra = set(spec) - KEYS
-    if extra:
-        raise CosimError(f"{path}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
-                         f"expected {', '.join(sorted(KEYS))}")
-    if not isinstance(spec.get("orchestration"), str):
-        raise CosimError(f"{path}: orchestration: expected the path of the base orchestration JSON")
+    spec = plan.read_study(path, "optimisation", KEYS)
     base = plan.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
     common = spec.get("set", {})
     if not isinstance(common, dict):
@@ -239,14 +233,18 @@ class Evaluator:
         self.records: list[dict] = []
         self.generation = 0
 
+    def values(self, design: dict, condition: dict, default: bool) -> dict:
+        """A run's values: common, the condition's, the design set (candidates only), the design."""
+        st = self.study
+        return {**st.common, **condition, **({} if default else st.design_set), **design}
+
     def rows(self, designs: list[dict], desc: str, default: bool = False) -> list[dict]:
         """Per design: {condition: result row}."""
         st = self.study
         runs = []
         for d in designs:
             for cname, cvalues, _ in st.conditions:
-                values = {**st.common, **cvalues, **({} if default else st.design_set), **d}
-                runs.append(plan.make_run(len(runs), cname or desc, values, st.seed, st.base_raw, st.track, None,
+                runs.append(plan.make_run(len(runs), cname or desc, self.values(d, cvalues, default), st.seed, st.base_raw, st.track, None,
                                           str(st.path)))
         payloads = [r.payload((self.out / "runs" / r.key).resolve(), self.specs, self.mkey, self.log_signals)
                     for r in runs]
@@ -259,8 +257,8 @@ class Evaluator:
         st, vals = self.study, []
         for cname, cvalues, _ in st.conditions:
             if st.objective_expr is not None:
-                values = {**st.common, **cvalues, **({} if default else st.design_set), **design}
-                vals.append(_derived.evaluate(st.objective_expr, values, st.base, f"{st.path}: objective.expr"))
+                vals.append(_derived.evaluate(st.objective_expr, self.values(design, cvalues, default), st.base,
+                                              f"{st.path}: objective.expr"))
             else:
                 vals.append(by_condition[cname]["metrics"][st.objective["name"]])
         return float(np.mean(vals))
@@ -315,9 +313,7 @@ def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Pat
         if plan.is_json_path(k, raw):
             plan.set_json_path(raw, k, v, str(study.path))
         else:
-            pattern, param = k.split(".", 1)
-            for inst in _orch.match_instances(pattern, raw["instances"]):  # p[1-4][lr].k_x: each of them
-                raw["instances"][inst].setdefault("parameters", {})[param] = v
+            _orch.set_parameter(raw, *k.split(".", 1), v)  # p[1-4][lr].k_x: each instance it names
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     here = output.parent.resolve()

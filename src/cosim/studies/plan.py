@@ -66,6 +66,18 @@ def read_json(path: Path, what: str) -> dict:
     return data
 
 
+def read_study(path: Path, what: str, keys: set[str]) -> dict:
+    """A batch or optimisation file: its JSON, with no unknown key and the base orchestration named."""
+    spec = read_json(path, what)
+    extra = set(spec) - keys
+    if extra:
+        raise CosimError(f"{path}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; "
+                         f"expected {', '.join(sorted(keys))}")
+    if not isinstance(spec.get("orchestration"), str):
+        raise CosimError(f"{path}: orchestration: expected the path of the base orchestration JSON")
+    return spec
+
+
 def load_base(path: Path, where: str) -> _orch.Orchestration:
     """The base orchestration, loaded and validated once (builds missing built-in FMUs)."""
     try:
