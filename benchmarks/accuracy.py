@@ -17,7 +17,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from test_quarter_car import reference_for  # noqa: E402
 
-from cosim.log import read  # noqa: E402
+from cosim.logs import read  # noqa: E402
 from cosim.run import simulate  # noqa: E402
 
 

@@ -37,7 +37,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
 
-    from cosim import fmubuild
+    from cosim.fmi import build as fmubuild
     from cosim.studies import batch
     from cosim.studies.worker import execute
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.log import McapLog
+from cosim.logs import McapLog
 
 GROUPS = {"body": ["top.z.x", "top.z.v", "top.z.a"], "strut": ["force", "deflection"], "tyre": ["load"]}
 
@@ -54,7 +54,7 @@ def main() -> None:
     dt = 1e-3
     a, b = Path("/tmp/cosim_bench_a.mcap"), Path("/tmp/cosim_bench_b.mcap")
     if "--reuse" in sys.argv and a.exists() and b.exists():
-        from cosim.log import time_span
+        from cosim.logs import time_span
 
         n = time_span(a)[2]
         print(f"reusing 2 logs of {n} messages ({a.stat().st_size / 1e6:.0f} + {b.stat().st_size / 1e6:.0f} MB)")
@@ -71,7 +71,7 @@ def main() -> None:
     for r in rows:
         print(f"  {r['signal']:14s} {Path(r['run']).name:20s} rms {r['rms']:.6g}  change {r['change_pct']:+.3f} %")
     if "--baseline" in sys.argv:
-        code = ("from cosim.log import read; d = read(%r, signals=%r); e = read(%r, signals=%r); "
+        code = ("from cosim.logs import read; d = read(%r, signals=%r); e = read(%r, signals=%r); "
                 "print(d.time.size + e.time.size)") % (str(a), sig, str(b), sig)
         wall_r, peak_r, _ = child([sys.executable, "-c", code])
         print(f"read() of the same two signals of both logs into memory: {wall_r:.1f} s, peak {peak_r:.0f} MB")

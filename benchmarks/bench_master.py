@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from cosim import orchestration
-from cosim.log import McapLog
-from cosim.master import Master
+from cosim.logs import McapLog
+from cosim.coupling.master import Master
 from cosim.run import simulate
-from cosim.fmu import FmuInstance
+from cosim.fmi.instance import FmuInstance
 
 ROOT = Path(__file__).resolve().parents[1]
 ORCH = ROOT / "orchestrations" / "quarter_car_parallel_inerter.json"

@@ -16,7 +16,7 @@ ORCH = ROOT / "orchestrations"
 @pytest.fixture(scope="session")
 def built_fmus():
     """The built-in FMUs, built once for the session with pythonfmu."""
-    from cosim import fmubuild
+    from cosim.fmi import build as fmubuild
 
     return fmubuild.build()
 

@@ -5,7 +5,7 @@ import shutil
 import pytest
 
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 
 BASE = json.loads((ORCH / "quarter_car_passive.json").read_text())
 

@@ -15,7 +15,7 @@ import pytest
 
 import reference
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 
 MS, MU, K, KT = 317.5, 45.4, 22000.0, 192000.0
 
@@ -131,7 +131,7 @@ def test_bad_batch_file_is_one_line(tmp_path, built_fmus):
 def test_derived_columns_from_run_values_base_and_fmu_defaults(tmp_path, built_fmus):
     from fmpy import read_model_description
 
-    from cosim import fmubuild
+    from cosim.fmi import build as fmubuild
 
     spec = dict(set={"stop_time": 0.01}, cases=[{"name": "a", "set": {"strut.b": 2.0}}],
                 grid={"stru[t].b": [4.0, 6.0]}, metrics=METRICS[:1],

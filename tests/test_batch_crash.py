@@ -9,7 +9,7 @@ import textwrap
 import pyarrow.parquet as pq
 
 from conftest import cosim_cli
-from cosim.fmubuild import complete_model_description
+from cosim.fmi.build import complete_model_description
 
 SLAVE = '''
 import os

@@ -14,7 +14,7 @@ from fmpy.validation import validate_fmu
 
 from conftest import cosim_cli
 from cosim.errors import CosimError
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 
 U, K1, K2, T, M = 1.5, 2.0, 3.0, 0.05, 10.0

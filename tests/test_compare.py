@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 
 
 def test_compare_reports_the_rms_change_computed_from_the_logs(tmp_path, built_fmus):

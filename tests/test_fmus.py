@@ -7,8 +7,8 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from cosim import fmubuild
-from cosim.fmu import extracted
+from cosim.fmi import build as fmubuild
+from cosim.fmi.instance import extracted
 from cosim.fmu_sources.cosim_kernel import network as net
 
 
@@ -156,7 +156,7 @@ def test_extraction_refuses_paths_that_escape(tmp_path):
     import zipfile
 
     from cosim.errors import CosimError
-    from cosim.fmu import safe_extract
+    from cosim.fmi.instance import safe_extract
 
     bad = tmp_path / "evil.fmu"
     with zipfile.ZipFile(bad, "w") as z:

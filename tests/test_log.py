@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 
 

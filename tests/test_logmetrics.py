@@ -4,9 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from cosim import logmetrics
+from cosim.review import logmetrics
 from cosim.errors import CosimError
-from cosim.log import LogData
+from cosim.logs import LogData
 
 
 def log_of(signals: dict, dt=1e-3, speed=None):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.signal import sosfreqz
 
-from cosim import metrics
+from cosim.review import metrics
 
 
 def iso_weighting(f, f1, f2, f3, f4, q4, f5=None, q5=None, f6=None, q6=None):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import ORCH, cosim_cli
-from cosim.analysis import identify_modes
+from cosim.review.analysis import identify_modes
 
 import reference
 

@@ -7,7 +7,7 @@ import pytest
 
 import reference
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 
 MS, MU, K, KT = 317.5, 45.4, 22000.0, 192000.0
 STOP, LIMIT = 1.5, 0.11

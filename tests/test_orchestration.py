@@ -5,7 +5,7 @@ import numpy as np
 
 from conftest import ORCH
 from cosim import orchestration
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import ORCH
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 
 import reference

@@ -12,8 +12,10 @@ from scipy.integrate import quad
 
 import reference as ref
 from conftest import ORCH, cosim_cli
-from cosim import critical_speed, rail_track, vehicles
-from cosim.log import read
+from cosim.studies import critical_speed
+from cosim.tracks import rail as rail_track
+from cosim.vehicles import rail as vehicles
+from cosim.logs import read
 from cosim.run import simulate
 
 

@@ -4,8 +4,8 @@ import numpy as np
 from scipy.integrate import quad
 
 from conftest import ORCH, cosim_cli
-from cosim import track
-from cosim.log import read
+from cosim import tracks as track
+from cosim.logs import read
 
 import reference
 

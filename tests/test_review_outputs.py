@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import ORCH, ROOT, cosim_cli
-from cosim.log import read, stream
-from cosim.review import compare
+from cosim.logs import read, stream
+from cosim.review.tables import compare
 from cosim.run import simulate
 
 
@@ -200,7 +200,7 @@ def test_foxglove_layout_plots_fields_of_the_flagship_logs(runs):
 
 def test_stream_reads_a_log_with_another_channel_interleaved(tmp_path):
     """Chunks that hold other records between the messages are walked record by record."""
-    from cosim.log import McapLog
+    from cosim.logs import McapLog
 
     path = tmp_path / "mixed.mcap"
     log = McapLog(path, {"a": ["x", "y"]}, {}, {}, chunk_size=4096)
@@ -220,7 +220,7 @@ def test_stream_reads_an_unchunked_log(tmp_path):
     """A log written without chunks (other MCAP writers do that) is read record by record."""
     from mcap.writer import Writer
 
-    from cosim.log import CDR_HEADER, TOPIC, ros2msg_schema
+    from cosim.logs import CDR_HEADER, TOPIC, ros2msg_schema
 
     path = tmp_path / "flat.mcap"
     schema, fields = ros2msg_schema({"a": ["x"]})

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import ORCH, cosim_cli
-from cosim.log import read
+from cosim.logs import read
 
 TRUE = {"k": 30940.0, "c": 2000.0, "b": 115.31}  # the 000 paper's ball-screw strut
 SHORT = ["--set", "rig.duration=12", "--stop-time", "13", "--step-size", "1e-3"]

@@ -9,9 +9,9 @@ from fmpy.ssp.ssd import read_ssd
 
 import reference
 from conftest import ORCH, cosim_cli
-from cosim import ssp
+from cosim.fmi import ssp
 from cosim.errors import CosimError
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 from test_c_fmus import orchestration as c_orchestration
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from cosim import track
+from cosim import tracks as track
 from cosim.errors import CosimError
 from cosim.orchestration import TrackInput
 

@@ -5,7 +5,7 @@ import shutil
 import numpy as np
 
 from conftest import ORCH
-from cosim.log import read
+from cosim.logs import read
 from cosim.run import simulate
 
 import reference

@@ -10,7 +10,7 @@ from cosim.errors import CosimError, SimulationStopped
 
 
 def _cmd_build(args) -> int:
-    from cosim import fmubuild
+    from cosim.fmi import build as fmubuild
 
     paths = fmubuild.build(args.names or None) if args.force else \
         {n: fmubuild.builtin_fmu(n) for n in (args.names or fmubuild.BUILTINS)}
@@ -37,7 +37,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_export_ssp(args) -> int:
-    from cosim import ssp
+    from cosim.fmi import ssp
 
     out = ssp.export(args.orchestration, args.output, sets=args.set or [], stop_time=args.stop_time,
                      step_size=args.step_size, algorithm=args.algorithm, extrapolation=args.extrapolation,
@@ -47,7 +47,7 @@ def _cmd_export_ssp(args) -> int:
 
 
 def _cmd_track(args) -> int:
-    from cosim import track
+    from cosim import tracks as track
 
     gen = {"kind": args.kind}
     if args.kind == "step":
@@ -60,7 +60,7 @@ def _cmd_track(args) -> int:
         tr = track.sine(args.amplitude, args.wavelength, args.length)
         gen.update(amplitude=args.amplitude, wavelength=args.wavelength, length=args.length)
     elif args.kind in ("fra", "german"):
-        from cosim import rail_track
+        from cosim.tracks import rail as rail_track
 
         level = args.level or ("6" if args.kind == "fra" else "low")
         length = args.length if args.duration is None else args.speed * args.duration + 1.0
@@ -69,14 +69,14 @@ def _cmd_track(args) -> int:
         gen.update(level=level, length=length, ds=args.ds, wavelengths=list(wl), seed=args.seed,
                    curvature=args.curvature, cant=args.cant)
     elif args.kind == "curve":
-        from cosim import rail_track
+        from cosim.tracks import rail as rail_track
 
         tr = rail_track.curve_transition(args.radius, args.cant, args.transition, args.lead, args.curve_length,
                                          direction=args.direction)
         gen.update(radius=args.radius, cant=args.cant, transition=args.transition, lead=args.lead,
                    curve=args.curve_length, direction=args.direction)
     elif args.kind == "kink":
-        from cosim import rail_track
+        from cosim.tracks import rail as rail_track
 
         tr = rail_track.lateral_kink(args.radius, args.cant, args.amplitude, args.span, args.at, args.length,
                                      direction=args.direction)
@@ -97,7 +97,7 @@ def _cmd_track(args) -> int:
 
 
 def _cmd_vehicle(args) -> int:
-    from cosim import vehicles
+    from cosim.vehicles import rail as vehicles
 
     if args.kind == "train":
         orch = vehicles.train_002(args.cars, args.layout or "S1", args.speed or 80.0, args.track)
@@ -116,7 +116,7 @@ def _cmd_vehicle(args) -> int:
 
 
 def _cmd_critical_speed(args) -> int:
-    from cosim import critical_speed as cs
+    from cosim.studies import critical_speed as cs
 
     def progress(tr):
         if not args.json and not args.quiet:
@@ -130,19 +130,19 @@ def _cmd_critical_speed(args) -> int:
 
 
 def _cmd_review(args) -> int:
-    from cosim import review
+    from cosim.review import tables as review
 
     print(review.review(args.log, as_json=args.json, signals=args.signals, j1_signal=args.j1))
     return 0
 
 
 def _cmd_export(args) -> int:
-    from cosim import review
+    from cosim.review import export
 
     if not args.csv and not args.parquet:
         raise CosimError("export: give --csv FILE and/or --parquet FILE")
     t_range = (args.start, args.end) if args.start is not None or args.end is not None else None
-    for out, fn in ((args.csv, review.export_csv), (args.parquet, review.export_parquet)):
+    for out, fn in ((args.csv, export.export_csv), (args.parquet, export.export_parquet)):
         if out:
             n = fn(args.log, out, signals=args.signals, t_range=t_range)
             print(f"wrote {out}: {n} rows")
@@ -150,7 +150,7 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_metrics(args) -> int:
-    from cosim import logmetrics, plot
+    from cosim.review import logmetrics, plot
 
     runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
     rows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
@@ -162,7 +162,7 @@ def _cmd_metrics(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from cosim import plot
+    from cosim.review import plot
 
     t_range = (args.start, args.end) if args.start is not None or args.end is not None else None
     out = plot.plot(args.logs, args.signals, kind=args.kind, out=args.output, t_range=t_range, segment=args.segment)
@@ -171,7 +171,7 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from cosim import report
+    from cosim.review import report
 
     out = report.report(args.logs, args.output, signals=args.signals, metric_specs=args.metrics)
     print(f"wrote {out}")
@@ -179,14 +179,14 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_modes(args) -> int:
-    from cosim import review
+    from cosim.review import tables as review
 
     print(review.modes(args.log, args.signals, start=args.start, as_json=args.json, levels=args.levels))
     return 0
 
 
 def _cmd_identify(args) -> int:
-    from cosim import identify
+    from cosim.review import identify
 
     plot = args.plot or str(Path(args.log).with_suffix("")) + "_bode.png"
     res = identify.identify(args.log, args.displacement, args.force, args.strut, fit=args.fit,
@@ -197,14 +197,14 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from cosim import review
+    from cosim.review import tables as review
 
     rows, _ = review.compare(args.logs, signals=args.signals)
     style = "json" if args.json else "csv" if args.csv else "markdown" if args.markdown else "table"
     if not args.metrics:
         print(review.format_compare(rows, style))
         return 0
-    from cosim import logmetrics, plot
+    from cosim.review import logmetrics, plot
 
     runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
     mrows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
@@ -218,9 +218,9 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_flagship(args) -> int:
-    from cosim import review
+    from cosim.review import flagship
 
-    print(review.flagship(Path(args.out), Path(args.orchestrations)))
+    print(flagship.flagship(Path(args.out), Path(args.orchestrations)))
     return 0
 
 

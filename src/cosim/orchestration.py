@@ -15,9 +15,9 @@ from pathlib import Path
 
 import jsonschema
 
-from cosim import fmubuild
+from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
-from cosim.fmu import FmuInfo
+from cosim.fmi.model import FmuInfo
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "implicit")
 
@@ -394,7 +394,7 @@ def _resolve_track(orch: Orchestration) -> None:
 
 
 def _resolve_sources(orch: Orchestration) -> None:
-    from cosim.sources import SourceInput
+    from cosim.coupling.sources import SourceInput
 
     for name, spec in orch.raw.get("sources", {}).items():
         where = f"sources.{name}.to"

@@ -10,12 +10,12 @@ import numpy as np
 
 import cosim
 from cosim import orchestration as _orch
-from cosim import track as _track
+from cosim import tracks as _track
 from cosim.errors import CosimError, SimulationStopped
-from cosim.fmu import FmuInstance
-from cosim.log import McapLog
-from cosim.master import Master, RunStats
-from cosim.sources import ExternalInputs, TimeSource
+from cosim.fmi.instance import FmuInstance
+from cosim.logs import McapLog
+from cosim.coupling.master import Master, RunStats
+from cosim.coupling.sources import ExternalInputs, TimeSource
 
 
 @dataclass
@@ -58,7 +58,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
     """
     loader = _orch.load
     if not isinstance(orchestration, _orch.Orchestration) and str(orchestration).endswith(".ssp"):
-        from cosim import ssp
+        from cosim.fmi import ssp
 
         loader = ssp.load  # an SSP archive runs like the orchestration it holds
     orch = orchestration if isinstance(orchestration, _orch.Orchestration) else loader(
@@ -94,7 +94,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
         for fmu in instances.values():
             fmu.exit_initialization()
         if orch.algorithm == "implicit":
-            from cosim.implicit import ImplicitMaster
+            from cosim.coupling.implicit import ImplicitMaster
 
             master = ImplicitMaster(orch, instances, external)
         else:
@@ -143,7 +143,7 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
 
 def summary(result: RunResult) -> str:
     """Human summary: the run, its coupling, and each output's min / max / RMS."""
-    from cosim.log import read
+    from cosim.logs import read
 
     s, o = result.stats, result.orchestration
     lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {o.algorithm} "

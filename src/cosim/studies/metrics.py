@@ -21,7 +21,7 @@ import json
 
 import numpy as np
 
-from cosim import analysis
+from cosim.review import analysis
 from cosim.errors import CosimError
 
 KEYS = {"name", "fn", "signal", "window", "args"}

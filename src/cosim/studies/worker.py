@@ -47,7 +47,7 @@ def row_of(payload: dict, status: str, error: str | None, metrics: dict, wall: f
 
 
 def compute_metrics(log_path, specs: list[dict]) -> dict:
-    from cosim.log import read
+    from cosim.logs import read
     from cosim.studies import metrics as _metrics
 
     wanted = sorted({s for spec in specs for s in _metrics.signals(spec)})
@@ -57,7 +57,7 @@ def compute_metrics(log_path, specs: list[dict]) -> dict:
 
 def execute(payload: dict, attempt: int = 1) -> dict:
     """Run one payload in this process; return (and write) its result row."""
-    from cosim import track as _track
+    from cosim import tracks as _track
     from cosim.errors import CosimError
     from cosim.run import simulate
 

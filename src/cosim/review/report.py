@@ -9,9 +9,9 @@ import html
 import json
 from pathlib import Path
 
-from cosim import logmetrics, plot
-from cosim.log import stream
-from cosim.review import compare
+from cosim.review import logmetrics, plot
+from cosim.logs import stream
+from cosim.review.tables import compare
 
 # signals plotted when present (quarter car, one-wheel train); others with --signals
 DEFAULT_PLOTS = ["body.top.z.a", "body.top.z.x", "strut.deflection", "strut.force", "tyre.load"]

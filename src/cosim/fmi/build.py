@@ -91,7 +91,7 @@ def build(names=None) -> dict[str, Path]:
         if p not in seen:
             seen.add(p)
             job[n] = str(p)
-    proc = subprocess.run([sys.executable, "-m", "cosim.fmubuild", json.dumps(job)],
+    proc = subprocess.run([sys.executable, "-m", "cosim.fmi.build", json.dumps(job)],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
@@ -164,7 +164,7 @@ def complete_model_description(fmu: Path, dependencies: dict, units: dict) -> No
             z.writestr(name, data)
 
 
-if __name__ == "__main__":  # the build subprocess: python -m cosim.fmubuild '{"name": "dest"}'
+if __name__ == "__main__":  # the build subprocess: python -m cosim.fmi.build '{"name": "dest"}'
     sys.path.insert(0, str(sources_dir()))
     for n, d in json.loads(sys.argv[1]).items():
         _build_one(n, Path(d))

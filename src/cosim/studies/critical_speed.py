@@ -72,7 +72,7 @@ def decay_rate(t: np.ndarray, y: np.ndarray, windows: int = 4) -> float:
 
 def growth_rate(t, Y) -> tuple[float, float]:
     """(σ [1/s], frequency [Hz]) of the least damped oscillation in the free responses Y (N, p)."""
-    from cosim.analysis import poles
+    from cosim.review.analysis import poles
 
     p = poles(t, Y)
     if len(p):
@@ -84,7 +84,7 @@ def _trial(job) -> dict:
     """One run at one speed (in a worker process); returns a Trial as a dict or an error."""
     path, speed, sets, signals, stop_time, step_size = job
     from cosim import orchestration as _orch
-    from cosim.log import read
+    from cosim.logs import read
     from cosim.run import simulate
 
     try:

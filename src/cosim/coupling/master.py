@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim import graph as _graph
+from cosim.coupling import graph as _graph
 from cosim.errors import CosimError, SimulationStopped
 
 

@@ -46,10 +46,10 @@ from pathlib import Path
 
 from lxml import etree
 
-from cosim import fmubuild
+from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.fmu import safe_extract
+from cosim.fmi.instance import safe_extract
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",

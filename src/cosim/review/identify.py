@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim import analysis
+from cosim.review import analysis
 from cosim.errors import CosimError
-from cosim.log import read
+from cosim.logs import read
 
 
 def theory(model: str, params: dict, f_hz) -> np.ndarray | None:

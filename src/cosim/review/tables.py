@@ -1,14 +1,13 @@
-"""Review of logs: per-signal statistics, CSV export, the flagship quarter-car table."""
+"""Review of logs: per-signal statistics, modal identification, the streamed side-by-side comparison."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
-from cosim import analysis
+from cosim.review import analysis
 from cosim.errors import CosimError
-from cosim.log import read, stream, time_span
+from cosim.logs import read, stream, time_span
 
 
 def stats_table(path, signals=None) -> list[dict]:
@@ -59,90 +58,6 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
              f"{'frequency [Hz]':>15s} {'damping ratio':>14s}"]
     lines += [f"{m['frequency_hz']:15.4f} {m['damping_ratio']:14.5f}" for m in found]
     lines.append(f"minimum damping ratio: {z_min:.5f}" if z_min is not None else "no oscillatory mode found")
-    return "\n".join(lines)
-
-
-def _export_stream(path, signals, t_range):
-    log = stream(path, signals=signals, t_range=t_range)
-    if signals and not log.keep:
-        raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
-    return log
-
-
-def export_csv(path, csv_path, signals=None, t_range=None) -> int:
-    """Write ``time`` and one column per signal (named ``<instance>.<variable>``), streaming
-    the log batch by batch; returns the number of rows."""
-    log = _export_stream(path, signals, t_range)
-    Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
-    n = 0
-    with open(csv_path, "w") as f:
-        f.write(",".join(["time"] + log.keep) + "\n")
-        for t, sig in log:
-            np.savetxt(f, np.column_stack([t] + [sig[s] for s in log.keep]), delimiter=",", fmt="%.10g")
-            n += t.size
-    return n
-
-
-def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
-    """Write a Parquet file (pyarrow): float64 columns ``time`` and ``<instance>.<variable>``,
-    each with its unit in the field metadata, one row group per streamed batch; returns rows."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from cosim.log import units
-
-    log = stream(path, signals=signals, t_range=t_range, attachments=True)
-    if signals and not log.keep:
-        raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
-    unit = units(log.metadata, log.attachments)
-    schema = pa.schema([pa.field("time", pa.float64(), metadata={"unit": "s"})]
-                       + [pa.field(s, pa.float64(), metadata={"unit": unit.get(s, "")}) for s in log.keep],
-                       metadata={"source": str(path),
-                                 "description": log.metadata.get("cosim", {}).get("description", "")})
-    Path(parquet_path).parent.mkdir(parents=True, exist_ok=True)
-    n = 0
-    with pq.ParquetWriter(parquet_path, schema) as w:
-        for t, sig in log:
-            w.write_table(pa.Table.from_arrays([pa.array(t)] + [pa.array(sig[s]) for s in log.keep], schema=schema))
-            n += t.size
-    return n
-
-
-# the 001 paper's Table 2 (step input), RMS sprung-mass acceleration [m/s²]
-PAPER_RMS = {"quarter_car_passive": 2.0046, "quarter_car_parallel_inerter": 1.9640, "quarter_car_skyhook": 1.7176}
-# (label, orchestration, --set overrides, label of the run it is compared with)
-FLAGSHIP = [
-    ("001 passive (S1)", "quarter_car_passive", [], "001 passive (S1)"),
-    ("001 parallel inerter b=6 kg", "quarter_car_parallel_inerter", [], "001 passive (S1)"),
-    ("001 two-state skyhook", "quarter_car_skyhook", [], "001 passive (S1)"),
-    ("004 conventional (k2 || c)", "quarter_car_series_inerter", ["strut.network=S1"], "004 conventional (k2 || c)"),
-    ("004 inerter in series", "quarter_car_series_inerter", [], "004 conventional (k2 || c)"),
-]
-
-
-def flagship(out: Path, folder: Path) -> str:
-    """Run the quarter-car orchestrations of the 001 and 004 papers and tabulate ride and road holding."""
-    from cosim.run import simulate
-
-    rows, rms_of = [], {}
-    for label, name, sets, _ in FLAGSHIP:
-        stem = name + ("_" + "_".join(x.split("=")[1] for x in sets) if sets else "")
-        res = simulate(folder / f"{name}.json", output=out / f"{stem}.mcap", sets=sets)
-        d = read(res.log_path)
-        rms_of[label] = analysis.rms(d["body.top.z.a"])
-        rows.append((label, rms_of[label], analysis.peak(d["strut.deflection"]), analysis.rms(d["tyre.load"]),
-                     PAPER_RMS.get(name) if not sets else None, res.log_path, res.stats))
-    lines = ["Quarter cars on a 0.1 m road step, 5 s, h = 1 ms, Gauss-Seidel with extrapolation order 2", "",
-             f"{'run':30s} {'RMS body acc':>13s} {'change':>8s} {'paper 001':>10s} "
-             f"{'peak defl.':>11s} {'RMS tyre load':>14s} {'µs/step':>8s}",
-             f"{'':30s} {'[m/s²]':>13s} {'[%]':>8s} {'[m/s²]':>10s} {'[m]':>11s} {'[N]':>14s}"]
-    for (label, a, dfl, tl, paper, _, st), (_, _, _, base) in zip(rows, FLAGSHIP):
-        chg = 100 * (a - rms_of[base]) / rms_of[base]
-        lines.append(f"{label:30s} {a:13.4f} {chg:+8.2f} {format(paper, '.4f') if paper else '–':>10} {dfl:11.4f} "
-                     f"{tl:14.1f} {st.us_per_step:8.1f}")
-    lines += ["", "change: against the first run of the same paper; paper 001: its Table 2 (step input).",
-              "004 prints no damper or inertance: c = 4000 N·s/m, b = 100 kg (orchestration description).",
-              "logs: " + ", ".join(str(r[5]) for r in rows)]
     return "\n".join(lines)
 
 

@@ -24,9 +24,9 @@ import time as _time
 
 import numpy as np
 
-from cosim import acceleration
+from cosim.coupling import acceleration
 from cosim.errors import CosimError, SimulationStopped
-from cosim.master import Master, RunStats, extrapolation_weights
+from cosim.coupling.master import Master, RunStats, extrapolation_weights
 
 
 class ImplicitMaster(Master):

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.errors import CosimError
-from cosim.track import Track
+from cosim.tracks import Track
 
 FRA_OMEGA_C = 0.8245
 FRA_K = 0.25

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim import analysis, metrics
+from cosim.review import analysis, metrics
 from cosim.errors import CosimError
-from cosim.log import read, units
+from cosim.logs import read, units
 
 KINDS = ("time", "psd", "frf")
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim import metrics
+from cosim.review import metrics
 from cosim.errors import CosimError
 
 # name: (number of signals (None: any), unit ('=' the signal's own), description)

@@ -1,0 +1,53 @@
+"""Export of logged signals to CSV and Parquet, streamed batch by batch (signals by glob, a time range)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.logs import stream, units
+
+
+def _export_stream(path, signals, t_range):
+    log = stream(path, signals=signals, t_range=t_range)
+    if signals and not log.keep:
+        raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
+    return log
+
+
+def export_csv(path, csv_path, signals=None, t_range=None) -> int:
+    """Write ``time`` and one column per signal (named ``<instance>.<variable>``), streaming
+    the log batch by batch; returns the number of rows."""
+    log = _export_stream(path, signals, t_range)
+    Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
+    n = 0
+    with open(csv_path, "w") as f:
+        f.write(",".join(["time"] + log.keep) + "\n")
+        for t, sig in log:
+            np.savetxt(f, np.column_stack([t] + [sig[s] for s in log.keep]), delimiter=",", fmt="%.10g")
+            n += t.size
+    return n
+
+
+def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
+    """Write a Parquet file (pyarrow): float64 columns ``time`` and ``<instance>.<variable>``,
+    each with its unit in the field metadata, one row group per streamed batch; returns rows."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    log = stream(path, signals=signals, t_range=t_range, attachments=True)
+    if signals and not log.keep:
+        raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
+    unit = units(log.metadata, log.attachments)
+    schema = pa.schema([pa.field("time", pa.float64(), metadata={"unit": "s"})]
+                       + [pa.field(s, pa.float64(), metadata={"unit": unit.get(s, "")}) for s in log.keep],
+                       metadata={"source": str(path),
+                                 "description": log.metadata.get("cosim", {}).get("description", "")})
+    Path(parquet_path).parent.mkdir(parents=True, exist_ok=True)
+    n = 0
+    with pq.ParquetWriter(parquet_path, schema) as w:
+        for t, sig in log:
+            w.write_table(pa.Table.from_arrays([pa.array(t)] + [pa.array(sig[s]) for s in log.keep], schema=schema))
+            n += t.size
+    return n
