@@ -5,7 +5,7 @@
 1. The master's own cost: the same FMI call sequence the master makes each step
    (sets, doSteps, gets with the same pre-built arrays) timed in a bare loop,
    against the master's full step (gathers, extrapolation, tearing, checks).
-2. MCAP cost per message for the quarter car's row (cosim.log.McapLog).
+2. MCAP cost per message for the quarter car's row (cosim.logs.McapLog).
 3. Real-time factor of orchestrations/quarter_car_parallel_inerter.json with
    and without logging (best of --repeat runs; the loop only, and the whole
    run including FMU instantiation).
@@ -49,12 +49,9 @@ def instantiate(orch):
 def bare_loop(m: Master, n: int) -> float:
     """The master's FMI calls for n steps, nothing else; seconds."""
     gs = m.algorithm == "gauss-seidel"
-    steps = []
-    for i in (m.schedule.gs_order if gs else m.names):
-        s = m.step_ops[i]
-        steps.append((s["comp"], s["set"], s["step"], s["sb"] if (gs or m.order > 0) else None, s.get("prelim"),
-                      s["get"]))
-    calls = [c for _, _, _, cs in m.ops_step for c in cs]
+    steps = [(s.comp, s.f_set, s.f_step, s.sb if (gs or m.order > 0) else None, s.prelim, s.f_get)
+             for s in m.steps]  # already in stepping order
+    calls = [c for b in m.ops_step for c in b.calls]
     h = m.orch.step_size
     t0 = time.perf_counter()
     t = 0.0

@@ -20,11 +20,12 @@ def _cmd_build(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from cosim.run import simulate, summary
+    from cosim.run import RunOptions, simulate, summary
 
-    result = simulate(args.orchestration, output=args.output, sets=args.set or [], stop_time=args.stop_time,
-                      step_size=args.step_size, algorithm=args.algorithm, extrapolation=args.extrapolation,
-                      log=not args.no_log, sources=args.source or [], speed=args.speed)
+    result = simulate(args.orchestration, RunOptions(
+        sets=args.set or [], stop_time=args.stop_time, step_size=args.step_size, algorithm=args.algorithm,
+        extrapolation=args.extrapolation, sources=args.source or [], speed=args.speed, output=args.output,
+        log=not args.no_log))
     if args.json:
         s = result.stats
         print(json.dumps({"log": str(result.log_path) if result.log_path else None, "steps": s.steps,

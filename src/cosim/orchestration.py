@@ -59,7 +59,7 @@ class Orchestration:
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
-    source_inputs: list = field(default_factory=list)  # cosim.sources.SourceInput
+    source_inputs: list = field(default_factory=list)  # cosim.coupling.sources.SourceInput
     driven_by: dict = field(default_factory=dict)  # input -> JSON path of what drives it
 
     @property

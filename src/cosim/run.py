@@ -1,9 +1,9 @@
-"""One run: load the orchestration, instantiate the FMUs, step them, log to MCAP."""
+"""One run: load the orchestration, read the track, instantiate the FMUs, make the master, log to MCAP, run."""
 from __future__ import annotations
 
 import json
 import platform
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -48,39 +48,86 @@ def effective_parameters(orch: _orch.Orchestration, instance: str) -> dict:
     return out
 
 
-def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None, algorithm=None,
-             extrapolation=None, log: bool = True, sources=(), speed=None) -> RunResult:
-    """Run an orchestration (a path or a loaded :class:`Orchestration`); log to ``output``.
+@dataclass
+class RunOptions:
+    """What a run changes of its orchestration, and where it logs."""
 
-    Returns a :class:`RunResult`; raises :class:`CosimError` for bad input.  When the run
-    stops early (non-finite signal, FMU failure) the log is closed and readable and the
-    :class:`SimulationStopped` error is raised after it.
+    sets: list[str] = field(default_factory=list)  # "instance.parameter=value" (instance globs allowed)
+    stop_time: float | None = None  # [s]
+    step_size: float | None = None  # [s]
+    algorithm: str | None = None  # jacobi | gauss-seidel | implicit
+    extrapolation: int | None = None  # 0, 1, 2
+    sources: list[str] = field(default_factory=list)  # "NAME=VALUE" for the orchestration's sources
+    speed: float | None = None  # the track's forward speed [m/s]
+    output: str | Path | None = None  # the MCAP log (default out/<orchestration>.mcap)
+    log: bool = True
+
+    def overrides(self) -> dict:
+        return dict(sets=list(self.sets), stop_time=self.stop_time, step_size=self.step_size,
+                    algorithm=self.algorithm, extrapolation=self.extrapolation, sources=list(self.sources),
+                    speed=self.speed)
+
+
+def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunResult:
+    """Run an orchestration (a path to JSON or SSP, or a loaded :class:`Orchestration`).
+
+    ``options`` (or its fields as keywords: ``simulate(path, output="out/a.mcap", sets=["strut.b=10"])``)
+    say what changes and where the log goes.  Returns a :class:`RunResult`; raises
+    :class:`CosimError` for bad input.  When the run stops early (non-finite signal, FMU failure)
+    the log is closed and readable and the :class:`SimulationStopped` error is raised after it.
     """
-    loader = _orch.load
-    if not isinstance(orchestration, _orch.Orchestration) and str(orchestration).endswith(".ssp"):
-        from cosim.fmi import ssp
-
-        loader = ssp.load  # an SSP archive runs like the orchestration it holds
-    orch = orchestration if isinstance(orchestration, _orch.Orchestration) else loader(
-        orchestration, sets=sets, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-        extrapolation=extrapolation, sources=sources, speed=speed)
-    source = None
-    if orch.track:
-        tpath = _orch.track_file(orch)
-        if tpath is None:
-            tr = _track.Track.perfect()
-        else:
-            try:
-                tr = _track.read(tpath)
-            except CosimError as e:
-                raise CosimError(f"{orch.path}: track.file: {e}") from None
-        source = _track.TrackSource(tr, orch.track["speed"], orch.track.get("start_distance", 0.0),
-                                    orch.track_inputs, orch.track.get("rail_spacing", 1.5))
-        source.check_covers(orch.start_time, orch.stop_time, f"{orch.path}: track")
-
-    external = ExternalInputs(source, TimeSource(orch.source_inputs))
+    opts = options if options is not None else RunOptions(**fields)
+    orch = load(orchestration, opts)
+    external = ExternalInputs(track_source(orch), TimeSource(orch.source_inputs))
     instances: dict[str, FmuInstance] = {}
     logger = None
+    try:
+        instances.update(instantiate(orch))
+        master = make_master(orch, instances, external)
+        if opts.log:
+            logger = open_log(orch, master, external, opts.output)
+            master.logger = logger
+        return RunResult(orch, _run(master, logger), logger.path if logger else None)
+    finally:
+        if logger is not None:
+            logger.close()
+        for fmu in instances.values():
+            fmu.terminate()
+
+
+def load(orchestration, opts: RunOptions) -> _orch.Orchestration:
+    """The orchestration with the run's overrides applied (an SSP archive runs like the JSON it holds)."""
+    if isinstance(orchestration, _orch.Orchestration):
+        return orchestration
+    loader = _orch.load
+    if str(orchestration).endswith(".ssp"):
+        from cosim.fmi import ssp
+
+        loader = ssp.load
+    return loader(orchestration, **opts.overrides())
+
+
+def track_source(orch: _orch.Orchestration) -> _track.TrackSource | None:
+    """The track read and checked to cover the run, or None without a track."""
+    if not orch.track:
+        return None
+    tpath = _orch.track_file(orch)
+    if tpath is None:
+        tr = _track.Track.perfect()
+    else:
+        try:
+            tr = _track.read(tpath)
+        except CosimError as e:
+            raise CosimError(f"{orch.path}: track.file: {e}") from None
+    source = _track.TrackSource(tr, orch.track["speed"], orch.track.get("start_distance", 0.0),
+                                orch.track_inputs, orch.track.get("rail_spacing", 1.5))
+    source.check_covers(orch.start_time, orch.stop_time, f"{orch.path}: track")
+    return source
+
+
+def instantiate(orch: _orch.Orchestration) -> dict[str, FmuInstance]:
+    """Every instance instantiated, its parameters set, and initialised (all in initialisation mode at once)."""
+    instances: dict[str, FmuInstance] = {}
     try:
         for name in orch.instances:
             fmu = FmuInstance(name, orch.fmus[name])
@@ -93,52 +140,60 @@ def simulate(orchestration, output=None, sets=(), stop_time=None, step_size=None
             fmu.enter_initialization()
         for fmu in instances.values():
             fmu.exit_initialization()
-        if orch.algorithm == "implicit":
-            from cosim.coupling.implicit import ImplicitMaster
-
-            master = ImplicitMaster(orch, instances, external)
-        else:
-            master = Master(orch, instances, external)
-        if log:
-            out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
-            attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
-            if source is not None and not source.track.ideal:
-                attachments[f"track/{source.track.path.name}"] = source.track.path.read_bytes()
-            seen = set()
-            for name, info in orch.fmus.items():
-                if info.path not in seen:
-                    seen.add(info.path)
-                    attachments[f"fmu/{info.path.stem}/modelDescription.xml"] = info.model_description_xml
-            meta = {"versions": _versions(),
-                    "orchestration": str(orch.path),
-                    "description": orch.description,
-                    "fmus": {n: {"file": str(i.path), "guid": i.guid, "model": i.model_name}
-                             for n, i in orch.fmus.items()},
-                    "parameters": {n: effective_parameters(orch, n) for n in orch.instances},
-                    "algorithm": {"name": orch.algorithm, "extrapolation": orch.extrapolation,
-                                  "step_size": orch.step_size, "order": master.schedule.gs_order,
-                                  "torn_inputs": master.schedule.torn},
-                    "seeds": (source.track.metadata.get("generator", "") if source else ""),
-                    "sources": orch.raw.get("sources", {}),
-                    "track": ({"file": str(source.track.path), "speed": source.speed} if source else {})}
-            logger = McapLog(out, master.log_groups(), meta, attachments)
-            master.logger = logger
-        try:
-            stats = master.run()
-        except SimulationStopped as e:
-            if logger is not None:
-                logger.close()
-            raise SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else "")) from None
-        if logger is not None:
-            logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
-                                        "max_loop_residual": stats.max_loop_residual})
-            logger.close()
-        return RunResult(orch, stats, logger.path if logger else None)
-    finally:
-        if logger is not None:
-            logger.close()
+    except BaseException:
         for fmu in instances.values():
             fmu.terminate()
+        raise
+    return instances
+
+
+def make_master(orch: _orch.Orchestration, instances: dict, external) -> Master:
+    if orch.algorithm == "implicit":
+        from cosim.coupling.implicit import ImplicitMaster
+
+        return ImplicitMaster(orch, instances, external)
+    return Master(orch, instances, external)
+
+
+def open_log(orch: _orch.Orchestration, master: Master, external, output) -> McapLog:
+    """The MCAP log of the run: its signals, metadata (versions, parameters, algorithm) and attachments."""
+    out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
+    source = external.track_source
+    attachments = {f"orchestration/{orch.path.name}": json.dumps(orch.raw, indent=2).encode()}
+    if source is not None and not source.track.ideal:
+        attachments[f"track/{source.track.path.name}"] = source.track.path.read_bytes()
+    seen = set()
+    for info in orch.fmus.values():
+        if info.path not in seen:
+            seen.add(info.path)
+            attachments[f"fmu/{info.path.stem}/modelDescription.xml"] = info.model_description_xml
+    meta = {"versions": _versions(),
+            "orchestration": str(orch.path),
+            "description": orch.description,
+            "fmus": {n: {"file": str(i.path), "guid": i.guid, "model": i.model_name} for n, i in orch.fmus.items()},
+            "parameters": {n: effective_parameters(orch, n) for n in orch.instances},
+            "algorithm": {"name": orch.algorithm, "extrapolation": orch.extrapolation,
+                          "step_size": orch.step_size, "order": master.schedule.gs_order,
+                          "torn_inputs": master.schedule.torn},
+            "seeds": (source.track.metadata.get("generator", "") if source else ""),
+            "sources": orch.raw.get("sources", {}),
+            "track": ({"file": str(source.track.path), "speed": source.speed} if source else {})}
+    return McapLog(out, master.log_groups(), meta, attachments)
+
+
+def _run(master: Master, logger: McapLog | None) -> RunStats:
+    """Step to the end; the log is closed (and named in the message) when the run stops early."""
+    try:
+        stats = master.run()
+    except SimulationStopped as e:
+        if logger is not None:
+            logger.close()
+        raise SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else "")) from None
+    if logger is not None:
+        logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
+                                    "max_loop_residual": stats.max_loop_residual})
+        logger.close()
+    return stats
 
 
 def summary(result: RunResult) -> str:

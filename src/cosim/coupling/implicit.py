@@ -47,11 +47,10 @@ class ImplicitMaster(Master):
         self.iface = np.array([k for k in range(len(in_slots)) if k not in track], dtype=int)
         self.iface_slots = in_slots[self.iface]
         slot_pos = {int(s): k for k, s in enumerate(self.iface_slots)}
+        slot = self.table.slot
         # torn inputs take the current iterate; their slots in buf are the tear slots
-        self.tear_iface = np.array([slot_pos[self.slot[t]] for t in self.schedule.torn], dtype=int)
-        self.iface_names = [n for n, s in sorted(self.slot.items(), key=lambda kv: kv[1])
-                            if s in slot_pos]
-        self.iface_names = sorted(self.iface_names, key=lambda n: slot_pos[self.slot[n]])
+        self.tear_iface = np.array([slot_pos[slot[t]] for t in self.schedule.torn], dtype=int)
+        self.iface_names = sorted((n for n, s in slot.items() if s in slot_pos), key=lambda n: slot_pos[slot[n]])
         self.scale = np.full(len(self.iface), 1e-12)
         kinds: dict[str, list[int]] = {}
         for k, name in enumerate(self.iface_names):
@@ -74,7 +73,7 @@ class ImplicitMaster(Master):
         """Iterate the step t → t + h from the saved state; returns (converged, x, iterations, residual)."""
         buf, xin, theta = self.buf, self.xin, self.theta
         iface, tear_iface = self.iface, self.tear_iface
-        tear0, nt = self.slot_tear0, len(tear_iface)
+        tear0, nt = self.table.tear0, len(tear_iface)
         ntr = len(self.track_pos)
         saved = self._save()
         self.accel.start_step()
@@ -93,7 +92,7 @@ class ImplicitMaster(Master):
                     if f_step(comp, t, h, 1) > 1:
                         self._fmu_failed(comp, "fmi2DoStep")
                 if ntr:
-                    buf[self.slot_track0:self.slot_track0 + ntr] = track_end
+                    buf[self.table.external0:self.table.external0 + ntr] = track_end
                 if nt:
                     buf[tear0:tear0 + nt] = x[tear_iface]
                 self._evaluate(self.ops_init)
@@ -177,18 +176,13 @@ class ImplicitMaster(Master):
         ntr = len(self.track_pos)
         track_at = (lambda tt: self.track.values([tt])[0]) if ntr else (lambda tt: None)
         stats.initial_loop_iterations = self._start_point(tr_at[0] if ntr else None)
-        nt = len(self.schedule.torn)
-        if nt:  # torn slots hold the solved values
-            buf[self.slot_tear0:self.slot_tear0 + nt] = self._implied_tears()
-            self._evaluate(self.ops_init)
-        self._steps = [(s["comp"], s["set"], s["step"], s["sb"]) for s in
-                       (self.step_ops[i] for i in self.names)]
+        self._steps = [(s.comp, s.f_set, s.f_step, s.sb) for s in self.steps]
         hist = [self._iface_values() for _ in range(3)]
         self.accept_scale(hist[0])
         w = extrapolation_weights(min(self.order, 2), np.ones(len(self.iface)))
         log_idx = self._log_index()
-        buf[self.slot_residual] = 0.0
-        buf[self.slot_iterations] = 0.0
+        buf[self.table.residual] = 0.0
+        buf[self.table.iterations] = 0.0
         self._check_finite(t0)
         self._log_point(t0, log_idx)
         iterations, max_res = 0, 0.0
@@ -203,8 +197,8 @@ class ImplicitMaster(Master):
             iterations += its
             t = t0 + (n + 1) * h
             self.t = t
-            buf[self.slot_residual] = self._last_res
-            buf[self.slot_iterations] = its
+            buf[self.table.residual] = self._last_res
+            buf[self.table.iterations] = its
             max_res = max(max_res, self._last_res)
             hist = [self._iface_values(), hist[0], hist[1]]
             self.accept_scale(hist[0])

@@ -54,7 +54,8 @@ class ExternalInputs:
     def __init__(self, *parts):
         self.parts = [p for p in parts if p is not None and p.inputs]
         self.inputs = [i for p in self.parts for i in p.inputs]
-        self.track = next((p.track for p in self.parts if hasattr(p, "track")), None)
+        self.track_source = next((p for p in parts if p is not None and hasattr(p, "track")), None)
+        self.track = self.track_source.track if self.track_source is not None else None
 
     def values(self, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))

@@ -1,6 +1,6 @@
 """Metrics of logged runs: metric specs (``NAME:SIGNAL[,SIGNAL…][@key=value,…]``), the default
 set for a log, and the side-by-side table over several runs.  The numbers come from
-:mod:`cosim.metrics`; this module only finds the signals, the sample rate and the units."""
+:mod:`cosim.review.metrics`; this module only finds the signals, the sample rate and the units."""
 from __future__ import annotations
 
 import json
@@ -90,7 +90,7 @@ def _uniform(t: np.ndarray, x: np.ndarray):
 
 
 def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
-    """Value of one metric on a :class:`cosim.log.LogData`: {metric, signals, value, unit}."""
+    """Value of one metric on a :class:`cosim.logs.LogData`: {metric, signals, value, unit}."""
     t = data.time
     if t.size < 2:
         raise CosimError(f"metric {spec.text!r}: the log has fewer than two samples")

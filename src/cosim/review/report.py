@@ -59,7 +59,7 @@ def _meta_rows(label, d) -> list:
 def report(paths, out, signals=None, metric_specs=None, title: str | None = None) -> Path:
     """Write the HTML report of the logs ``paths`` to ``out``; ``signals`` (glob patterns) choose
     the plotted and compared signals (default: those of DEFAULT_PLOTS in every log);
-    ``metric_specs``: see :mod:`cosim.logmetrics` (default: the metrics that apply)."""
+    ``metric_specs``: see :mod:`cosim.review.logmetrics` (default: the metrics that apply)."""
     heads = [stream(p).keep for p in paths]  # names only: no message is read yet
     common = [n for n in heads[0] if all(n in h for h in heads[1:])]
     shown = ([n for p in signals for n in common if fnmatch.fnmatchcase(n, p)] if signals

@@ -6,7 +6,7 @@ decaying.  Each trial runs the orchestration at one forward speed (the track's
 decay rate σ [1/s] of the least damped oscillation seen in the watched signals
 (by default every wheelset's lateral displacement and yaw): the largest real
 part of the poles that eigensystem realisation finds in the free response
-(``cosim.analysis.poles``; σ < 0 decays, σ > 0 grows).  A single fitted
+(``cosim.review.analysis.poles``; σ < 0 decays, σ > 0 grows).  A single fitted
 exponential would not do near V_cr: the growing hunting mode of one bogie sits
 beside a decaying one of nearly the same frequency and hides its growth for
 seconds.  A coarse grid of speeds brackets the first sign change of σ; the

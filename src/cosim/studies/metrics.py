@@ -1,10 +1,10 @@
-"""Metric specs: a named function of :mod:`cosim.analysis` applied to logged signals.
+"""Metric specs: a named function of :mod:`cosim.review.analysis` applied to logged signals.
 
 A spec is a JSON object::
 
     {"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a", "window": [1.0, null], "args": {}}
 
-* ``fn``: any public function of :mod:`cosim.analysis`, looked up by name, so a function added
+* ``fn``: any public function of :mod:`cosim.review.analysis`, looked up by name, so a function added
   there (ISO 2631, Sperling, ...) is usable at once.  A function whose first parameter is called
   ``t`` or ``time`` also gets the time vector [s] first.
 * ``signal``: one ``<instance>.<variable>`` or a list of them (passed positionally, in order).
@@ -72,7 +72,7 @@ def key(specs) -> str:
 
 
 def evaluate(spec: dict, log) -> float:
-    """Value of ``spec`` on a log read back with :func:`cosim.log.read`."""
+    """Value of ``spec`` on a log read back with :func:`cosim.logs.read`."""
     t = np.asarray(log.time, dtype=float)
     keep = np.ones(len(t), dtype=bool)
     lo, hi = (spec.get("window") or [None, None])

@@ -8,7 +8,7 @@ an ISO 8608 road generated for it (``track`` generator) or a seed parameter (``s
 
 Each run's key is a hash of everything that defines it: the orchestration after the values are
 applied, with every file it names (track, ``.fmu``) replaced by a hash of its content, the
-source key of each built-in FMU (:func:`cosim.fmubuild.source_key`), the track generator and
+source key of each built-in FMU (:func:`cosim.fmi.build.source_key`), the track generator and
 seed, and the cosim version.  Moving the folders does not change it; editing an FMU's source does.
 """
 from __future__ import annotations

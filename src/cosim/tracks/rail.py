@@ -1,7 +1,7 @@
 """Rail track generators: random irregularities (FRA classes 1–6, German low/high
 interference), curve transitions and the GM/TT0088 lateral kink.
 
-Rail track CSV columns (all optional but ``distance``; see ``cosim.track``):
+Rail track CSV columns (all optional but ``distance``; see ``cosim.tracks.track``):
 ``y`` lateral alignment [m] (positive left), ``z`` vertical profile [m],
 ``cl`` cross-level [m] (left rail minus right), ``gauge`` gauge widening [m],
 ``curvature`` [1/m] (positive for a curve to the left) and ``cant`` [m] (left

@@ -1,0 +1,350 @@
+"""The coupling plan: what a master does at each communication step, as typed data.
+
+The master keeps every signal in one float64 buffer.  The plan, built from the
+orchestration and the FMUs' model descriptions alone (no FMU is instantiated),
+says
+
+* where each signal lives (:class:`SignalTable`: per instance its outputs in
+  reading order, then its driven inputs in setting order, then the rest; then
+  the master's own signals, the external inputs and the torn inputs);
+* what the evaluation at a communication point does (:class:`EvalOp`, grouped
+  into :class:`EvalBatch` es whose inputs are gathered in one go);
+* what each instance's step takes (:class:`StepOp`): its driven inputs, where
+  in the step each is used (θ), and under Gauss-Seidel the fresh state outputs
+  of instances stepped before it.
+
+The master binds the plan to live FMUs (ctypes arrays over the buffer) and runs it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.coupling import graph as _graph
+from cosim.errors import CosimError
+
+SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
+MASTER_SIGNALS = ("master.loop_residual", "master.iterations")
+
+
+def theta(name: str) -> float:
+    """Where in a step an input is used: forces and moments at mid-step, the rest at its end."""
+    return 0.5 if name.rsplit(".", 1)[-1] in ("F", "M") else 1.0
+
+
+@dataclass(frozen=True)
+class Region:
+    """One instance's slots: outputs [start, driven), driven inputs [driven, undriven),
+    inputs nothing drives [undriven, end)."""
+
+    start: int
+    driven: int
+    undriven: int
+    end: int
+
+
+@dataclass
+class SignalTable:
+    """Where every signal lives in the master's buffer."""
+
+    slot: dict[str, int]  # "instance.variable" → buffer index
+    regions: dict[str, Region]
+    variables: dict[str, list[str]]  # instance → its variable names in slot order
+    n_signals: int  # instance signals occupy [0, n_signals)
+    residual: int  # master.loop_residual
+    iterations: int  # master.iterations
+    external0: int  # first external (track, source) input value
+    tear0: int  # first torn-input value
+    size: int
+
+    def name_of(self, index: int) -> str:
+        return next(n for n, s in self.slot.items() if s == index)
+
+
+@dataclass
+class EvalOp:
+    """Set ``inputs`` of ``instance`` (slots from ``input_slot`` on), then get ``outputs`` (slots
+    from ``output_slot`` on)."""
+
+    instance: str
+    inputs: list[str]
+    input_slot: int
+    outputs: list[str]
+    output_slot: int
+    sources: list[int]  # buffer slot each input is gathered from (its first source)
+
+    @property
+    def input_slots(self) -> range:
+        return range(self.input_slot, self.input_slot + len(self.inputs))
+
+    @property
+    def output_slots(self) -> range:
+        return range(self.output_slot, self.output_slot + len(self.outputs))
+
+
+@dataclass
+class EvalBatch:
+    """Evaluation ops whose inputs are gathered in one go: ``buf[dst] = buf[src]``, then the
+    further sources of sum connections added (``buf[sum_dst] += buf[sum_src]``), then the ops."""
+
+    dst: np.ndarray
+    src: np.ndarray
+    sum_dst: np.ndarray | None
+    sum_src: np.ndarray | None
+    ops: list[int]  # indices into Plan.eval_ops
+
+
+@dataclass
+class Fresh:
+    """Gauss-Seidel: ``xin[pos] = buf[slot]`` before a step, a state output of an instance already stepped."""
+
+    pos: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    slot: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+    def __bool__(self) -> bool:
+        return bool(len(self.pos))
+
+
+@dataclass
+class StepOp:
+    """One instance's step: its driven inputs are ``xin[start:stop]``; Gauss-Seidel's fresh values."""
+
+    instance: str
+    inputs: list[str]
+    start: int
+    stop: int
+    fresh_end: Fresh = field(default_factory=Fresh)  # used at the step's end: the value itself
+    fresh_mid: Fresh = field(default_factory=Fresh)  # used at mid-step: averaged with the value at t_n
+    prelim: list[str] = field(default_factory=list)  # state outputs read right after the step
+    prelim_slot: int = 0
+
+
+@dataclass
+class Plan:
+    table: SignalTable
+    schedule: _graph.Schedule
+    eval_ops: list[EvalOp]
+    init: list[EvalBatch]  # the evaluation at the start time: every op
+    after_step: list[EvalBatch]  # after a step: without ops whose outputs Gauss-Seidel already read
+    steps: list[StepOp]  # in stepping order
+    in_slots: np.ndarray  # buffer slot of every driven input, instance by instance (xin's layout)
+    theta: np.ndarray  # per driven input: where in the step it is used
+    held: set[str]  # driven inputs held over the step (discrete)
+    external_pos: np.ndarray  # xin positions of the external inputs
+    tear_src: list[list[int]]  # per torn input: the slots its sources sum
+    start_values: dict[int, float]  # input slot → value before the first evaluation
+    logged: list[str] = field(default_factory=list)
+
+
+# -- building ------------------------------------------------------------------------------
+
+@dataclass
+class _Interface:
+    """The connectable variables of each instance and what drives each input."""
+
+    inputs: dict[str, list[str]]
+    outputs: dict[str, list[str]]
+    depends: dict[str, dict[str, list[str]]]
+    sources: dict[str, list[str]]  # "i.input" → ["j.output", …]
+
+
+def _interface(orch) -> _Interface:
+    names = list(orch.instances)
+    real = {i: {n: v for n, v in orch.fmus[i].variables.items() if v.type in SIGNAL_TYPES} for i in names}
+    inputs = {i: [n for n, v in real[i].items() if v.causality == "input"] for i in names}
+    outputs = {i: [n for n, v in real[i].items() if v.causality == "output"] for i in names}
+    depends = {i: {o: [d for d in (real[i][o].depends_on or []) if d in inputs[i]] for o in outputs[i]}
+               for i in names}
+    for c in orch.connections:
+        for s in [c.target, *c.sources]:
+            i, var = s.split(".", 1)
+            if var not in real[i]:
+                raise CosimError(f"{orch.path}: {c.where}: {s!r} is a String variable; String "
+                                 f"variables can be parameters, not connected signals")
+    return _Interface(inputs, outputs, depends, {c.target: c.sources for c in orch.connections})
+
+
+def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: int) -> SignalTable:
+    """Slots: per instance outputs in reading order, driven inputs in setting order, the rest."""
+    names = list(orch.instances)
+    out_order = {i: [] for i in names}
+    in_order = {i: [] for i in names}
+    for op in sched.ops:
+        out_order[op.instance] += op.get_outputs
+        in_order[op.instance] += [x for x in op.set_inputs if driven(f"{op.instance}.{x}")]
+    slot, regions, variables, off = {}, {}, {}, 0
+    for i in names:
+        undriven = [x for x in iface.inputs[i] if x not in in_order[i]]
+        variables[i] = out_order[i] + in_order[i] + undriven
+        start, n_out, n_in = off, len(out_order[i]), len(in_order[i])
+        for n in variables[i]:
+            slot[f"{i}.{n}"] = off
+            off += 1
+        regions[i] = Region(start, start + n_out, start + n_out + n_in, off)
+    n = off
+    return SignalTable(slot, regions, variables, n, n, n + 1, n + 2, n + 2 + n_external,
+                       n + 2 + n_external + len(sched.torn))
+
+
+def _start_values(orch, table: SignalTable) -> dict[int, float]:
+    """Inputs before the first evaluation: the orchestration's value for an undriven input, else the start."""
+    values = {}
+    for i, reg in table.regions.items():
+        given = orch.parameters(i)
+        for n in table.variables[i][reg.driven - reg.start:]:
+            value = given.get(n, orch.fmus[i].variables[n].start)
+            if value is not None:
+                values[table.slot[f"{i}.{n}"]] = float(value)  # Boolean: True -> 1.0
+    return values
+
+
+def _eval_ops(sched: _graph.Schedule, table: SignalTable, driven, src: dict[int, int]) -> list[EvalOp]:
+    in_cur = {i: r.driven for i, r in table.regions.items()}
+    out_cur = {i: r.start for i, r in table.regions.items()}
+    ops = []
+    for op in sched.ops:
+        ins = [x for x in op.set_inputs if driven(f"{op.instance}.{x}")]
+        a, c = in_cur[op.instance], out_cur[op.instance]
+        in_cur[op.instance] += len(ins)
+        out_cur[op.instance] += len(op.get_outputs)
+        ops.append(EvalOp(op.instance, ins, a, list(op.get_outputs), c, [src[d] for d in range(a, a + len(ins))]))
+    return ops
+
+
+def _batches(ops: list[EvalOp], skip: set[int], sums: list[tuple[int, int]]) -> list[EvalBatch]:
+    """Group evaluation ops: a batch starts where an op reads what the current batch writes."""
+    groups: list[list[int]] = []
+    reads: set[int] = set()
+    extra: dict[int, list[int]] = {}
+    for d, s in sums:
+        extra.setdefault(d, []).append(s)
+    for k, op in enumerate(ops):
+        if k in skip:
+            continue
+        needs = set(op.sources) | {s for d in op.input_slots for s in extra.get(d, ())}
+        if not groups or needs & reads:
+            groups.append([])
+            reads = set()
+        groups[-1].append(k)
+        reads |= set(op.output_slots)
+    out = []
+    for g in groups:
+        dst = [d for k in g for d in ops[k].input_slots]
+        src = [s for k in g for s in ops[k].sources]
+        dset = set(dst)
+        sd = [(d, s) for d, s in sums if d in dset]
+        out.append(EvalBatch(np.array(dst, int), np.array(src, int),
+                             np.array([d for d, _ in sd], int) if sd else None,
+                             np.array([s for _, s in sd], int) if sd else None, g))
+    return out
+
+
+def _discrete(orch, full: str, sources: dict) -> bool:
+    """An input that is not Real, or is fed by a discrete or non-Real output: it changes only at
+    events, so extrapolating it would invent values between them."""
+    for s in [full, *sources.get(full, [])]:
+        i, n = s.split(".", 1)
+        v = orch.fmus[i].variables[n]
+        if v.type != "Real" or v.variability == "discrete":
+            return True
+    return False
+
+
+def _gauss_seidel(orch, sched, table, iface, steps: dict[str, StepOp], theta_of: np.ndarray,
+                  eval_ops: list[EvalOp]) -> set[int]:
+    """Fresh state outputs for instances stepped later, and the evaluation ops this makes redundant."""
+    slot, in_pos = table.slot, {}
+    pos = 0
+    for i in orch.instances:
+        for n in steps[i].inputs:
+            in_pos[f"{i}.{n}"] = pos
+            pos += 1
+    stepped: set[str] = set()
+    ends: dict[str, list[tuple[int, int, str]]] = {}
+    order = sched.gs_order
+    for i in order:
+        fresh = []
+        for n in steps[i].inputs:
+            srcs = iface.sources.get(f"{i}.{n}", [])
+            if len(srcs) == 1:
+                j, var = srcs[0].split(".", 1)
+                if j in stepped and var in sched.state_outputs[j]:
+                    fresh.append((in_pos[f"{i}.{n}"], slot[srcs[0]], j))
+        ends[i] = [f for f in fresh if theta_of[f[0]] == 1.0]
+        mid = [f for f in fresh if 0.0 < theta_of[f[0]] < 1.0]
+        steps[i].fresh_mid = Fresh(np.array([f[0] for f in mid], int), np.array([f[1] for f in mid], int))
+        stepped.add(i)
+    # one gather serves every later instance whose fresh sources have already stepped
+    for k, i in enumerate(order):
+        merged = list(ends[i])
+        if merged:
+            before = set(order[:k])
+            for j in order[k + 1:]:
+                merged += [f for f in ends[j] if f[2] in before]
+                ends[j] = [f for f in ends[j] if f[2] not in before]
+        steps[i].fresh_end = Fresh(np.array([f[0] for f in merged], int), np.array([f[1] for f in merged], int))
+    return _prelims(orch, sched, steps, eval_ops)
+
+
+def _prelims(orch, sched, steps: dict[str, StepOp], eval_ops: list[EvalOp]) -> set[int]:
+    """State outputs others read, read right after each step; evaluation ops left with nothing to do."""
+    consumed = {s for c in orch.connections for s in c.sources}
+    skip = set()
+    for i in sched.gs_order:
+        first = next((k for k, e in enumerate(eval_ops) if e.instance == i and e.outputs), None)
+        if first is None:
+            continue
+        e = eval_ops[first]
+        prelim = [o for o in e.outputs if o in sched.state_outputs[i]]
+        assert e.outputs[:len(prelim)] == prelim  # the schedule puts state outputs first
+        if any(f"{i}.{o}" in consumed for o in prelim):
+            steps[i].prelim, steps[i].prelim_slot = prelim, e.output_slot
+            first_op = next(k for k, x in enumerate(eval_ops) if x.instance == i)
+            if not eval_ops[first_op].inputs and len(prelim) == len(eval_ops[first_op].outputs):
+                skip.add(first_op)  # state outputs read after the step need no second read
+    return skip
+
+
+def build(orch, external_targets: list[str] = ()) -> Plan:
+    """The plan of ``orch`` (a loaded :class:`cosim.orchestration.Orchestration`); ``external_targets``:
+    the inputs fed by the track and the time sources, in the order their values arrive."""
+    iface = _interface(orch)
+    names = list(orch.instances)
+    sched = _graph.build(names, iface.inputs, iface.outputs, iface.depends, iface.sources)
+    if orch.order is not None:
+        sched.gs_order = list(orch.order)
+    external = set(external_targets)
+    driven = lambda full: full in iface.sources or full in external or full in sched.torn  # noqa: E731
+    table = _table(orch, sched, iface, driven, len(external_targets))
+    slot = table.slot
+    src = {slot[c.target]: slot[c.sources[0]] for c in orch.connections}
+    sums = [(slot[c.target], slot[s]) for c in orch.connections for s in c.sources[1:]]
+    src.update({slot[t]: table.external0 + k for k, t in enumerate(external_targets)})
+    src.update({slot[t]: table.tear0 + k for k, t in enumerate(sched.torn)})
+    eval_ops = _eval_ops(sched, table, driven, src)
+
+    steps, pos, in_full = {}, 0, []
+    for i in names:
+        reg = table.regions[i]
+        ins = table.variables[i][reg.driven - reg.start:reg.undriven - reg.start]
+        steps[i] = StepOp(i, ins, pos, pos + len(ins))
+        pos += len(ins)
+        in_full += [f"{i}.{n}" for n in ins]
+    held = {f for f in in_full if _discrete(orch, f, iface.sources)}
+    theta_of = np.array([0.0 if f in held else theta(f) for f in in_full])  # θ = 0: held over the step
+    skip = set()
+    if orch.algorithm == "gauss-seidel":
+        skip = _gauss_seidel(orch, sched, table, iface, steps, theta_of, eval_ops)
+    in_pos = {f: k for k, f in enumerate(in_full)}
+    order = sched.gs_order if orch.algorithm == "gauss-seidel" else names
+    return Plan(table, sched, eval_ops, _batches(eval_ops, set(), sums), _batches(eval_ops, skip, sums),
+                [steps[i] for i in order], np.array([slot[f] for f in in_full], int), theta_of, held,
+                np.array([in_pos[t] for t in external_targets], int),
+                [[slot[s] for s in iface.sources[t]] for t in sched.torn], _start_values(orch, table),
+                _logged(orch, table))
+
+
+def _logged(orch, table: SignalTable) -> list[str]:
+    out = [f"{i}.{n}" for i in orch.instances for n in table.variables[i] if orch.logged(f"{i}.{n}")]
+    return out + list(MASTER_SIGNALS)

@@ -1,0 +1,100 @@
+"""The coupling plan is typed data built from model descriptions alone (no FMU instantiated)."""
+from pathlib import Path
+
+import pytest
+
+from cosim import orchestration
+from cosim.coupling import plan as _plan
+from cosim.fmi import instance
+
+ORCH = Path(__file__).resolve().parents[1] / "orchestrations"
+TRACK = ["tyre.road.z.x", "tyre.road.z.v"]
+
+
+@pytest.fixture
+def quarter_car(monkeypatch):
+    def refuse(self):
+        raise AssertionError("building a plan must not instantiate an FMU")
+
+    monkeypatch.setattr(instance.FmuInstance, "instantiate", refuse)
+    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json")
+    return orch, _plan.build(orch, TRACK)
+
+
+def test_signal_table_holds_every_connectable_variable_once(quarter_car):
+    orch, plan = quarter_car
+    table = plan.table
+    for i, info in orch.fmus.items():
+        connectable = {n for n, v in info.variables.items() if v.causality in ("input", "output")
+                       and v.type != "String"}
+        assert set(table.variables[i]) == connectable
+    slots = sorted(table.slot.values())
+    assert slots == list(range(table.n_signals))
+    # regions are contiguous, in instance order: outputs, driven inputs, then inputs nothing drives
+    reg = table.regions
+    assert [reg[i].start for i in orch.instances][0] == 0
+    for a, b in zip(list(orch.instances), list(orch.instances)[1:]):
+        assert reg[a].end == reg[b].start
+    for i, r in reg.items():
+        outs = table.variables[i][:r.driven - r.start]
+        assert all(orch.fmus[i].variables[n].causality == "output" for n in outs)
+        assert all(orch.fmus[i].variables[n].causality == "input" for n in table.variables[i][r.driven - r.start:])
+    assert table.variables["body"][reg["body"].undriven - reg["body"].start:] == ["top.z.F", "F_ext"]
+    assert (table.residual, table.iterations) == (table.n_signals, table.n_signals + 1)
+    assert table.external0 == table.n_signals + 2 and table.tear0 == table.external0 + len(TRACK)
+    assert table.size == table.tear0 + len(plan.schedule.torn)
+
+
+def test_evaluation_gathers_what_the_connections_say(quarter_car):
+    orch, plan = quarter_car
+    slot = plan.table.slot
+    source_of = {}
+    for op in plan.eval_ops:
+        for name, d, s in zip(op.inputs, op.input_slots, op.sources):
+            assert slot[f"{op.instance}.{name}"] == d
+            source_of[f"{op.instance}.{name}"] = s
+    assert source_of["strut.top.z.x"] == slot["body.bottom.z.x"]
+    assert source_of["body.bottom.z.F"] == slot["strut.top.z.F"]
+    assert source_of["wheel.bottom.z.F"] == slot["tyre.top.z.F"]
+    assert source_of["tyre.road.z.x"] == plan.table.external0
+    assert source_of["tyre.road.z.v"] == plan.table.external0 + 1
+    # the inerter's algebraic loop is torn at the strut's acceleration inputs
+    assert set(plan.schedule.torn) <= {"strut.top.z.a", "strut.bottom.z.a"} and plan.schedule.torn
+    for k, t in enumerate(plan.schedule.torn):
+        assert source_of[t] == plan.table.tear0 + k
+    # every batch gathers before its ops run: no op reads an output written later in its own batch
+    for batch in plan.init:
+        written = set()
+        for k in batch.ops:
+            assert not set(plan.eval_ops[k].sources) & written
+            written |= set(plan.eval_ops[k].output_slots)
+
+
+def test_steps_say_where_each_input_is_used(quarter_car):
+    orch, plan = quarter_car
+    names = [f"{s.instance}.{n}" for s in sorted(plan.steps, key=lambda s: s.start) for n in s.inputs]
+    assert [plan.table.slot[n] for n in names] == list(plan.in_slots)
+    theta = dict(zip(names, plan.theta))
+    assert theta["body.bottom.z.F"] == 0.5 and theta["strut.top.z.x"] == 1.0 and theta["tyre.road.z.x"] == 1.0
+    assert [names[p] for p in plan.external_pos] == TRACK
+    # Gauss-Seidel: the bodies (state outputs x, v) step before the elements that read them
+    order = [s.instance for s in plan.steps]
+    assert order.index("body") < order.index("strut") and order.index("wheel") < order.index("tyre")
+    strut = next(s for s in plan.steps if s.instance == "strut")
+    fresh = {names[p]: plan.table.name_of(s) for p, s in zip(strut.fresh_end.pos, strut.fresh_end.slot)}
+    # the strut's kinematics come fresh from the bodies' steps (and the tyre's, gathered in the same go)
+    assert {k: v for k, v in fresh.items() if k.startswith("strut.")} == {
+        "strut.top.z.x": "body.bottom.z.x", "strut.top.z.v": "body.bottom.z.v",
+        "strut.bottom.z.x": "wheel.top.z.x", "strut.bottom.z.v": "wheel.top.z.v"}
+    assert {k: v for k, v in fresh.items() if k.startswith("tyre.")} == {
+        "tyre.top.z.x": "wheel.bottom.z.x", "tyre.top.z.v": "wheel.bottom.z.v"}
+    body = next(s for s in plan.steps if s.instance == "body")
+    assert {"bottom.z.x", "bottom.z.v"} <= set(body.prelim)
+
+
+def test_plan_of_jacobi_reads_no_fresh_values():
+    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json", algorithm="jacobi")
+    plan = _plan.build(orch, TRACK)
+    assert [s.instance for s in plan.steps] == list(orch.instances)
+    assert all(not s.fresh_end and not s.fresh_mid and not s.prelim for s in plan.steps)
+    assert [k for b in plan.after_step for k in b.ops] == list(range(len(plan.eval_ops)))
