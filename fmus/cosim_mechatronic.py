@@ -30,6 +30,12 @@ The screw is then its own degree of freedom, integrated with RK4 sub-steps; the 
 states are always integrated exactly (matrix exponential) for the EMF linear over a
 (sub-)step.
 
+Impedance outputs ``<t>.z.K/.C/.B`` (the same at both terminals; see
+cosim_kernel.impedance): of the whole strut's admittance with the active circuit, its
+direct terms and the electrical modes that settle within a step (K_m/R_a-like
+damping when L_a/R_a is shorter than the step); in the nonlinear model k, the
+screw link's k_s and c_s while engaged, and the parallel b and c.
+
 Outputs besides the forces: ``current`` [A], ``voltage`` [V] across Z_e, ``power`` [W]
 (e·i), ``work`` [J] done on the strut, ``energy_stored`` and ``energy_dissipated`` [J] (all of it;
 ``circuit_energy_dissipated`` the part in R_a and Z_e)
@@ -39,6 +45,7 @@ cosim_kernel.circuit), ``active_circuit``.
 import numpy as np
 
 from cosim_kernel import circuit as cc
+from cosim_kernel import impedance as imp
 from cosim_kernel import network as net
 from cosim_kernel.integrators import rk4_second_order
 from cosim_kernel.slave import PortSlave
@@ -95,6 +102,8 @@ class CosimMechatronic(PortSlave):
         self.output("circuit_energy_dissipated", lambda: self.dissipated_circuit, (),
                     "energy dissipated in R_a and the circuit so far", "J")
         self.output("active_circuit", lambda: float(self.active + 1), (), "circuit in use")
+        for term in TERMINALS:
+            self.impedance_outputs(term, ("z",), self.impedance, KINEMATIC)
         self.initialise()
 
     # -- set-up --------------------------------------------------------------------
@@ -125,6 +134,7 @@ class CosimMechatronic(PortSlave):
             except ValueError:
                 raise ValueError(f"schedule item {item!r}: expected SPEED:INDEX") from None
         self.schedule.sort()
+        self.h = net.H_FIRST
         self.active = self._requested()
         self._build(self.active)
         self.x = np.zeros(self.circuits[self.active].n)
@@ -156,6 +166,31 @@ class CosimMechatronic(PortSlave):
             B[0] = (self.c_ser / bt, self.b_ser / bt)
         self.hold = net.FirstOrderHold(A, B) if A.shape[0] else None
         self.sub = cc.Integrator(c)
+        self._real = None if self.nl else net.realise_admittance(*self._admittance(c))
+        self._imp_h = None
+
+    def _admittance(self, c) -> tuple:
+        """Y(s) = F/v of the strut with circuit c (layout formulas in the module docstring)."""
+        p = self.p
+        num, den = c.admittance_tf()
+        unit = (np.polyadd(np.polymul([p["b_m"], p["c_m"]], den), p["K_m"] * num), den)  # Y_ms
+        y = net.parallel((np.array([p["k"]]), np.array([1.0, 0.0])),
+                         (np.array([self.b_par, self.c_par]), np.array([1.0])))
+        if self.series:
+            unit = net.series((np.array([self.b_ser, self.c_ser]), np.array([1.0])), unit)
+        return net.parallel(y, unit)
+
+    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+        p = self.p
+        if self.nl:
+            on = abs(self.delta() - self.y) > p["epsilon"]
+            k, c, b = p["k"] + on * p["k_s"], self.c_par + on * p["c_s"], self.b_par
+        else:
+            if self._imp_h != self.h:
+                r = self._real
+                self._imp, self._imp_h = imp.step_impedance(r.d, r.A, r.B, r.C, self.h), self.h
+            k, c, b = self._imp
+        return float({"K": k, "C": c, "B": b}[kind])
 
     def _requested(self) -> int:
         if self.schedule:
@@ -300,6 +335,7 @@ class CosimMechatronic(PortSlave):
         self.dissipated += 0.5 * h * (self.prev["D"] + now["D"])
         self.dissipated_circuit += 0.5 * h * (self.prev["Dc"] + now["Dc"])
         self.prev = now
+        self.h = h
         self.time = current_time + step_size
         return True
 

@@ -28,16 +28,28 @@ saturation (``saturation`` = "johnson-vermeulen", friction ``mu``, normal load
 Q of each wheel) and a flange contact (``flange`` = true: a spring
 ``k_flange`` beyond the clearance ``flange_gap`` + gauge/2).
 
+Impedance at the wheelset (outputs ``wheelset.<ax>.K/.C`` and the cross terms
+``wheelset.<ax>.K_<ax2>``, ``.C_<ax2>`` over y, z, roll, yaw): the local derivatives of
+the forces and moments above with respect to the wheelset's motion — creep damping
+2·f11/V and 2·a²·f33/V, the creep stiffness couplings −2·f11 (y on yaw) and
+2·a·f33·λ/r0 (yaw on y), the gravitational stiffnesses, the spin terms, the flange
+spring while in contact, the vertical springs of the wheels on the rail; with
+saturation, through the saturation law's local slope (its dependence on the wheel
+load left out).
+
 Outputs besides the forces: creepages, creep forces, wear number
 Tγ = |Tx·ξx| + |Ty·ξy| [N] per wheel, lateral force Y of the rail on each
 wheel and ΣY per axle [N], wheel loads Q [N].  Defaults: the 002 paper's
 Table 2 (f11 2.212e6 N, f12 3120, f22 16, f33 2.563e6 N, λ 0.05, r0 0.43 m,
 a 0.7175 m, W 3.2e4 N, K_w 1e6 N/m).
 """
+import numpy as np
+
 from cosim_kernel import creep
 from cosim_kernel.slave import PortSlave
 
-KIN = tuple(f"wheelset.{ax}.{q}" for ax in ("y", "z", "roll", "yaw") for q in ("x", "v"))
+AXES = ("y", "z", "roll", "yaw")
+KIN = tuple(f"wheelset.{ax}.{q}" for ax in AXES for q in ("x", "v"))
 TRACK = ("irr.y.x", "irr.y.v", "irr.z.x", "irr.z.v", "irr.cl.x", "irr.cl.v", "gauge", "curvature")
 INPUTS = KIN + ("V",) + TRACK
 
@@ -77,6 +89,7 @@ class CosimRailContact(PortSlave):
             unit = {"gauge": "m", "curvature": "1/m"}.get(name, "m/s" if name.endswith(".v") else "m")
             self.input(name, 0.0, "track irregularity / geometry at this wheelset", unit)
         self._cache = None
+        self._imp = self._imp_key = self._imp_last = None
         outs = {
             "wheelset.y.F": ("Fy", "lateral force on the wheelset", "N"),
             "wheelset.z.F": ("Fz", "vertical force on the wheelset (about static)", "N"),
@@ -101,6 +114,9 @@ class CosimRailContact(PortSlave):
         }
         for name, (key, text, unit) in outs.items():
             self.output(name, lambda key=key: self.values()[key], INPUTS, text, unit)
+        pairs = [("y", "yaw"), ("yaw", "y"), ("z", "roll"), ("roll", "z")]  # the couplings creep and wheels make
+        self.impedance_outputs("wheelset", AXES, lambda q, a, b: self.impedance_table().get((q, a, b), 0.0),
+                               INPUTS, pairs, kinds="KC")
         self.initialise()
 
     def initialise(self):
@@ -110,10 +126,76 @@ class CosimRailContact(PortSlave):
             if not self.p[name] > 0.0:
                 raise ValueError(f"{name} must be > 0, got {self.p[name]}")
         self._cache = None
+        self._imp = None
 
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
         self._cache = None
+        self._imp = None
+
+    def impedance_table(self) -> dict:
+        """{(kind, force axis, motion axis): value}: K = −∂F/∂x, C = −∂F/∂v at the current inputs
+        (without saturation a function of the speed and of which contacts are closed only)."""
+        if self._imp is None:
+            u, p, vals = self.u, self.p, self.values()
+            key = None
+            if p["saturation"] == "none":
+                flange = p["flange"] and abs(vals["y_r"]) > p["flange_gap"] + u["gauge"] / 2
+                key = (u["V"], flange, vals["Q_l"] > 0.0, vals["Q_r"] > 0.0)
+            if key is None or key != self._imp_key:
+                self._imp_last, self._imp_key = self._impedance(), key
+            self._imp = self._imp_last
+        return self._imp
+
+    def _impedance(self) -> dict:
+        u, p, vals = self.u, self.p, self.values()
+        V = max(u["V"], p["V_min"])
+        lam, r0, a, W = p["lambda"], p["r0"], p["a"], p["W"]
+        f11, f33 = p["f11"], p["f33"]
+        f12, f22 = (p["f12"], p["f22"]) if p["spin"] else (0.0, 0.0)
+        # creepages' derivatives over (y, ψ, y', ψ'): ξx_l, ξx_r = −ξx_l, ξy, φ
+        dxl = np.array([-lam / r0, 0.0, 0.0, -a / V])
+        dxy = np.array([0.0, -1.0, 1.0 / V, 0.0])
+        dphi = np.array([0.0, 0.0, 0.0, 1.0 / V])
+        dFy, dMz = np.zeros(4), np.zeros(4)
+        for s, dxx in ((1.0, dxl), (-1.0, -dxl)):
+            dT = np.array([-f33 * dxx, -f11 * dxy - f12 * dphi])  # d(Tx, Ty) / d(y, ψ, y', ψ')
+            if p["saturation"] == "johnson-vermeulen":
+                dT = self._saturation_slope("l" if s > 0 else "r", vals) @ dT
+            dFy += dT[1]
+            dMz += -s * a * dT[0] + (f12 * dxy - f22 * dphi)
+        if p["gravitational_stiffness"]:
+            dFy[0] -= W * lam / a
+        if p["gravitational_angular_stiffness"]:
+            dMz[1] += W * lam * a
+        if p["flange"] and abs(vals["y_r"]) > p["flange_gap"] + u["gauge"] / 2:
+            dFy[0] -= p["k_flange"]
+        out = {}
+        for ax, row in (("y", dFy), ("yaw", dMz)):
+            for q, cols in (("K", (0, 1)), ("C", (2, 3))):
+                out[(q, ax, "y")], out[(q, ax, "yaw")] = -row[cols[0]], -row[cols[1]]
+        for q, g in (("K", p["kz"]), ("C", p["cz"])):
+            on = [g if vals[f"Q_{side}"] > 0.0 else 0.0 for side in ("l", "r")]
+            out[(q, "z", "z")] = on[0] + on[1]
+            out[(q, "z", "roll")] = out[(q, "roll", "z")] = a * (on[0] - on[1])
+            out[(q, "roll", "roll")] = a * a * (on[0] + on[1])
+        return out
+
+    def _saturation_slope(self, side: str, vals) -> np.ndarray:
+        """2×2 Jacobian of the saturated (Tx, Ty) over the linear (Tx, Ty) of one wheel, by differences."""
+        p = self.p
+        f11, f33 = p["f11"], p["f33"]
+        f12 = p["f12"] if p["spin"] else 0.0
+        xx, xy, phi = vals[f"xi_x_{side}"], vals["xi_y"], vals["phi"]
+        tx, ty = -f33 * xx, -f11 * xy - f12 * phi
+        Q = vals[f"Q_{side}"]
+        base = np.array(creep.johnson_vermeulen(tx, ty, p["mu"], Q))
+        J = np.empty((2, 2))
+        for k in range(2):
+            e = 1e-6 * max(abs(tx), abs(ty), 1.0)
+            d = (tx + e, ty) if k == 0 else (tx, ty + e)
+            J[:, k] = (np.array(creep.johnson_vermeulen(d[0], d[1], p["mu"], Q)) - base) / e
+        return J
 
     def values(self) -> dict:
         if self._cache is not None:
@@ -175,3 +257,4 @@ class CosimRailContact(PortSlave):
 
     def restore_internal_state(self, s):
         self._cache = None
+        self._imp = None

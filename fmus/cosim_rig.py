@@ -22,6 +22,10 @@ Position servo: x'' = ω²(x_cmd − x) − 2ζω x' with ω = 2π·``bandwidth`
 on the fixed end along z: with the fixed end above, pushing the moving end up by x reads
 +G·x, G the strut's dynamic stiffness; plus Gaussian noise ``noise`` [N] from ``seed``) and
 ``actuator_force`` [N].
+
+The moving port takes the impedance of the strut (``moving.z.K/.C/.B``): over a step the
+strut's force is F − K·(x − x_n) − C·(v − v_n) − B·a, which matters when the actuator
+force saturates (the load then moves the actuator).
 """
 import numpy as np
 
@@ -56,7 +60,8 @@ class CosimRig(PortSlave):
             self.input(f"{port}.z.F", 0.0, "force on this side", "N")
         self.output("moving.z.x", lambda: self.x, (), "actuator displacement", "m")
         self.output("moving.z.v", lambda: self.v, (), "actuator velocity", "m/s")
-        self.output("moving.z.a", self.acceleration, ("moving.z.F",), "actuator acceleration", "m/s2")
+        self.impedance_inputs("moving", ("z",))
+        self.output("moving.z.a", self.acceleration, ("moving.z.F", "moving.z.B"), "actuator acceleration", "m/s2")
         for q in "xva":
             self.output(f"fixed.z.{q}", lambda: 0.0, (), "fixed terminal", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
         self.output("x_cmd", lambda: self.command(self.time), (), "commanded displacement", "m")
@@ -116,15 +121,16 @@ class CosimRig(PortSlave):
         """The servo's acceleration now; when the actuator force saturates, what the limited force
         and the load give (so it depends on the load input: with an inerter on the rig, a
         saturating run is an algebraic loop for the implicit master)."""
-        return self._limited(self.time, self.x, self.v, self.u["moving.z.F"])[0]
+        return self._limited(self.time, self.x, self.v, self.u["moving.z.F"], float(self.arrays["moving"][2]))[0]
 
-    def _limited(self, t, x, v, load):
-        """(acceleration, actuator force) of the servo law under the force limit."""
+    def _limited(self, t, x, v, load, B=0.0):
+        """(acceleration, actuator force) of the servo law under the force limit; the load is
+        ``load`` − B·a (B the strut's inertance)."""
         a = self._acc(x, v, t)
-        fa = self.p["m_a"] * a - load
+        fa = (self.p["m_a"] + B) * a - load
         if abs(fa) > self.p["force_limit"]:
             fa = np.sign(fa) * self.p["force_limit"]
-            a = (fa + load) / self.p["m_a"]
+            a = (fa + load) / (self.p["m_a"] + B)
         return a, fa
 
     def _acc(self, x, v, t):
@@ -137,13 +143,16 @@ class CosimRig(PortSlave):
         p = self.p
         n = max(1, int(np.ceil(step_size * p["bandwidth"] * 50)))
         dt = step_size / n
-        load = self.u["moving.z.F"]
+        F = self.u["moving.z.F"]
+        K, C, B = (float(v) for v in self.arrays["moving"])
+        x0, v0 = self.x, self.v
+        load = lambda x, v: F - K * (x - x0) - C * (v - v0)  # noqa: E731 - the strut's force over the step
         t = current_time
         for _ in range(n):
-            self.x, self.v = rk4_second_order(lambda tt, x, v: self._limited(tt, x, v, load)[0],
+            self.x, self.v = rk4_second_order(lambda tt, x, v: self._limited(tt, x, v, load(x, v), B)[0],
                                               t, self.x, self.v, dt)
             t += dt
-        self.f_act = self._limited(t, self.x, self.v, load)[1]
+        self.f_act = self._limited(t, self.x, self.v, load(self.x, self.v), B)[1]
         self.time = current_time + step_size
         self.steps += 1
         if p["noise"] > 0:  # one draw per step, reproducible after a state rollback

@@ -15,6 +15,11 @@ by the two-state skyhook law (001 paper eq. 7): c = c_max when
 v_top·(v_top − v_bottom) > 0, else c_min.  ``c`` must then be a parallel
 branch of the whole network.
 
+Impedance outputs ``<t>.z.K/.C/.B`` (the same at both terminals): the network's
+direct stiffness, damping and inertance, with the modes of series branches that
+settle within a step (see cosim_kernel.impedance); in skyhook mode C adds the
+damping now.
+
 Internal states of series branches are integrated exactly for δ linear over
 the step, between the value at the previous step's end and the value set for
 this step (the master sets kinematic inputs at the step's end when it
@@ -50,6 +55,8 @@ class CosimStrut(PortSlave):
         self.output("force", self.force, KINEMATIC, "strut force, tension positive", "N")
         self.output("deflection", self.delta, ("top.z.x", "bottom.z.x"), "extension x_top - x_bottom", "m")
         self.output("c_active", self.damping, ("top.z.v", "bottom.z.v"), "damping of element c now", "N.s/m")
+        for t in TERMINALS:
+            self.impedance_outputs(t, ("z",), self.impedance, ("top.z.v", "bottom.z.v"))
         self.initialise()
 
     def initialise(self):
@@ -78,6 +85,12 @@ class CosimStrut(PortSlave):
             return float(self.p["c"])
         vt, vb = self.u["top.z.v"], self.u["bottom.z.v"]
         return float(self.p["c_max"]) if vt * (vt - vb) > 0.0 else float(self.p["c_min"])
+
+    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+        k, c, b = self.net.impedance()
+        if kind == "C" and self.skyhook:
+            return c + self.damping()
+        return {"K": k, "C": c, "B": b}[kind]
 
     def force(self) -> float:
         u = self.u

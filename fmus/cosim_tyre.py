@@ -8,6 +8,8 @@ Displacements are perturbations about static equilibrium.  With
 ``liftoff`` = true the tyre cannot pull: the total load F_static + F is
 clipped at zero, so the static wheel load ``F_static`` [N] must be given
 (quarter car: (m_s + m_u)·g).  ``contact`` is 1 while the tyre touches.
+Impedance at the wheel: ``top.z.K`` = k and ``top.z.C`` = c while in contact, 0 when
+lifted off (``top.z.B`` = 0).
 """
 from cosim_kernel.slave import PortSlave
 
@@ -31,6 +33,12 @@ class CosimTyre(PortSlave):
         self.output("load", self.force, INPUTS, "dynamic tyre load (force on the wheel)", "N")
         self.output("deflection", self.compression, ("top.z.x", "road.z.x"), "compression x_road - x_wheel", "m")
         self.output("contact", lambda: 1.0 if self.in_contact() else 0.0, INPUTS, "1 while in contact")
+        self.impedance_outputs("top", ("z",), self.impedance, INPUTS, kinds="KC")
+
+    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+        if kind == "B" or not self.in_contact():
+            return 0.0
+        return float(self.p["k"] if kind == "K" else self.p["c"])
 
     def compression(self) -> float:
         return self.u["road.z.x"] - self.u["top.z.x"]

@@ -94,7 +94,8 @@ def test_missing_orchestration_file(tmp_path):
 
 def test_non_finite_signal_stops_run_and_keeps_log(tmp_path, built_fmus):
     out = tmp_path / "nan.mcap"
-    r = cosim_cli("run", write(tmp_path, BASE), "-o", out, "--set", "strut.k=1e300")
+    # an explicit stiff spring runs away within a few steps (the impedance-coupled default would not)
+    r = cosim_cli("run", write(tmp_path, BASE), "-o", out, "--set", "strut.k=1e20", "--algorithm", "gauss-seidel")
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert "became" in r.stderr and "at t =" in r.stderr

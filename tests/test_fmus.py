@@ -21,7 +21,8 @@ def test_declared_output_dependencies(built_fmus):
     md = read_model_description(str(built_fmus["mass"]))
     deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
     assert deps["top.z.x"] == [] and deps["top.z.v"] == []
-    assert deps["top.z.a"] == sorted(["top.z.F", "bottom.z.F", "F_ext"])
+    # the acceleration reads the forces and the inertance attached at each port (impedance coupling)
+    assert deps["top.z.a"] == sorted(["top.z.F", "bottom.z.F", "F_ext", "top.z.B", "bottom.z.B"])
     md = read_model_description(str(built_fmus["strut"]))
     deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
     assert "top.z.a" in deps["top.z.F"] and "bottom.z.a" in deps["bottom.z.F"]

@@ -24,7 +24,7 @@ def quarter_car(monkeypatch):
 def test_signal_table_holds_every_connectable_variable_once(quarter_car):
     orch, plan = quarter_car
     table = plan.table
-    for i, info in orch.fmus.items():
+    for i, info in orch.fmus.items():  # the quarter car logs "*": every output is fetched
         connectable = {n for n, v in info.variables.items() if v.causality in ("input", "output")
                        and v.type != "String"}
         assert set(table.variables[i]) == connectable
@@ -39,7 +39,9 @@ def test_signal_table_holds_every_connectable_variable_once(quarter_car):
         outs = table.variables[i][:r.driven - r.start]
         assert all(orch.fmus[i].variables[n].causality == "output" for n in outs)
         assert all(orch.fmus[i].variables[n].causality == "input" for n in table.variables[i][r.driven - r.start:])
-    assert table.variables["body"][reg["body"].undriven - reg["body"].start:] == ["top.z.F", "F_ext"]
+    # Gauss-Seidel without impedance coupling: nothing drives the body's impedance inputs
+    assert table.variables["body"][reg["body"].undriven - reg["body"].start:] == [
+        "top.z.F", "F_ext"] + [f"{p}.z.{q}" for p in ("top", "bottom") for q in "KCB"]
     assert (table.residual, table.iterations) == (table.n_signals, table.n_signals + 1)
     assert table.external0 == table.n_signals + 2 and table.tear0 == table.external0 + len(TRACK)
     assert table.size == table.tear0 + len(plan.schedule.torn)
@@ -98,3 +100,38 @@ def test_plan_of_jacobi_reads_no_fresh_values():
     assert [s.instance for s in plan.steps] == list(orch.instances)
     assert all(not s.fresh_end and not s.fresh_mid and not s.prelim for s in plan.steps)
     assert [k for b in plan.after_step for k in b.ops] == list(range(len(plan.eval_ops)))
+
+
+def test_plan_reads_only_what_is_consumed_or_logged():
+    orch = orchestration.load(ORCH / "car_002_S1.json")
+    plan = _plan.build(orch, [it.target for it in orch.track_inputs])
+    # the car logs rail*.sumY but not rail*.xi_y: an output nobody reads is never fetched
+    assert "rail1.sumY" in plan.table.slot and "rail1.xi_y" not in plan.table.slot
+    plan = _plan.build(orch, [it.target for it in orch.track_inputs], logging=False)
+    assert "rail1.sumY" not in plan.table.slot and "rail1.wheelset.y.F" in plan.table.slot
+
+
+def test_impedance_plan_of_the_quarter_car():
+    """auto: each body force input takes its element's blocked force (F + B·a) and the G terms K·x, C·v."""
+    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json", algorithm="auto")
+    plan = _plan.build(orch, TRACK)
+    name = plan.table.name_of
+    imp = plan.impedance
+    forces = [name(s) for s in imp.force_slots]
+    assert forces == ["body.bottom.z.F", "wheel.top.z.F", "wheel.bottom.z.F"]
+    prods = sorted((name(d), name(b), name(a)) for d, b, a in zip(imp.prod_dst, imp.prod_b, imp.prod_a))
+    assert prods == [("body.bottom.z.F", "strut.top.z.B", "strut.top.z.a"),
+                     ("wheel.top.z.F", "strut.bottom.z.B", "strut.bottom.z.a")]
+    terms = sorted((forces[r], name(k), name(x)) for r, k, x in zip(imp.g_row, imp.g_coef, imp.g_motion))
+    assert terms == [("body.bottom.z.F", "body.bottom.z.C", "body.bottom.z.v"),
+                     ("body.bottom.z.F", "body.bottom.z.K", "body.bottom.z.x"),
+                     ("wheel.bottom.z.F", "wheel.bottom.z.C", "wheel.bottom.z.v"),
+                     ("wheel.bottom.z.F", "wheel.bottom.z.K", "wheel.bottom.z.x"),
+                     ("wheel.top.z.F", "wheel.top.z.C", "wheel.top.z.v"),
+                     ("wheel.top.z.F", "wheel.top.z.K", "wheel.top.z.x")]
+    # the bodies' impedance inputs are held over a step; the force inputs change (mid-step)
+    names = [f"{s.instance}.{n}" for s in sorted(plan.steps, key=lambda s: s.start) for n in s.inputs]
+    theta = dict(zip(names, plan.theta))
+    assert theta["body.bottom.z.K"] == 0.0 and theta["body.bottom.z.F"] == 0.5
+    body = next(s for s in plan.steps if s.instance == "body")
+    assert body.inputs[:body.changing - body.start] == ["bottom.z.F"]

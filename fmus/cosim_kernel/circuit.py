@@ -79,6 +79,15 @@ class Circuit:
                 if self.n else self.D
         return out
 
+    def admittance_tf(self) -> tuple[np.ndarray, np.ndarray]:
+        """i/e of the whole loop as (numerator, denominator) polynomials in s."""
+        if not self.n:
+            return np.array([float(self.D)]), np.array([1.0])
+        from scipy.signal import ss2tf  # here, not at import (scipy costs an FMU time to load)
+
+        num, den = ss2tf(self.A, self.B.reshape(-1, 1), self.C.reshape(1, -1), np.array([[float(self.D)]]))
+        return np.trim_zeros(num[0], "f") if np.any(num[0]) else np.zeros(1), den
+
     def state_for(self, known: dict, e: float) -> np.ndarray:
         """The state after switching to this circuit: each inductor current and capacitor
         voltage takes its value from ``known`` (by element name; ``i`` the machine current),

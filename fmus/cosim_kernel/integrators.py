@@ -1,4 +1,8 @@
-"""Explicit integrators for the mechanical sub-steps of FMUs (never for electrical states)."""
+"""Integrators for the FMUs' own steps: RK4 for mechanical sub-steps, and the exact step of a
+linear second-order system (a body with the impedance of its attachments)."""
+from __future__ import annotations
+
+import numpy as np
 
 
 def rk4_second_order(acc, t: float, x: float, v: float, dt: float) -> tuple[float, float]:
@@ -12,3 +16,32 @@ def rk4_second_order(acc, t: float, x: float, v: float, dt: float) -> tuple[floa
     a4 = acc(t + dt, x4, v4)
     return (x + dt / 6 * (v + 2 * v2 + 2 * v3 + v4),
             v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4))
+
+
+class LinearStep:
+    """Exact step of M q'' + C q' + K q = g with g held over the step (M, C, K: n×n [SI]).
+
+    ``set(M, C, K, h)`` computes the step's matrices (a matrix exponential); ``step`` applies
+    them.  Callers recompute only when M, C, K or h change."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.h = None
+
+    def set(self, M, C, K, h: float) -> None:
+        n = self.n
+        Mi = np.linalg.inv(M)
+        X = np.zeros((3 * n, 3 * n))
+        X[:n, n:2 * n] = np.eye(n)
+        X[n:2 * n, :n] = -Mi @ K
+        X[n:2 * n, n:2 * n] = -Mi @ C
+        X[n:2 * n, 2 * n:] = Mi
+        from scipy.linalg import expm  # here, not at import: scipy.linalg costs an FMU ~0.2 s to load
+
+        E = expm(X * h)
+        self.phi, self.gam, self.h = E[:2 * n, :2 * n], E[:2 * n, 2 * n:], h
+
+    def step(self, q: np.ndarray, qd: np.ndarray, g: np.ndarray):
+        """(q, q') at the step's end from (q, q') at its start, g [N or N·m per coordinate] held."""
+        z = self.phi @ np.concatenate([q, qd]) + self.gam @ g
+        return z[:self.n], z[self.n:]

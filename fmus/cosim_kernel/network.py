@@ -28,6 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import impedance as imp
+
+H_FIRST = 1e-3  # [s] the step assumed for the impedance before the first doStep tells the real one
+
 LAYOUTS = {
     "S1": "k || c",
     "S2": "k || c || b",
@@ -146,18 +150,30 @@ def admittance(tree, values: dict) -> tuple[np.ndarray, np.ndarray]:
         if tree.kind == "c":
             return np.array([v]), np.array([1.0])  # c
         return np.array([v, 0.0]), np.array([1.0])  # b s
-    num, den = admittance(tree.parts[0], values)
+    y = admittance(tree.parts[0], values)
     for part in tree.parts[1:]:
-        n2, d2 = admittance(part, values)
-        if tree.op == "parallel":
-            num, den = np.polyadd(np.polymul(num, d2), np.polymul(n2, den)), np.polymul(den, d2)
-        else:  # series: Y = Y1 Y2 / (Y1 + Y2)
-            num, den = np.polymul(num, n2), np.polyadd(np.polymul(den, n2), np.polymul(d2, num))
-        num, den = _trim(num), _trim(den)
-        if not np.any(num):
-            num, den = np.zeros(1), np.ones(1)
-        num, den = _cancel_s(num, den)
-    return num, den
+        y2 = admittance(part, values)
+        y = parallel(y, y2) if tree.op == "parallel" else series(y, y2)
+    return y
+
+
+def parallel(y1, y2) -> tuple[np.ndarray, np.ndarray]:
+    """Admittance of two admittances (num, den) in parallel: Y1 + Y2."""
+    (n1, d1), (n2, d2) = y1, y2
+    return _tidy(np.polyadd(np.polymul(n1, d2), np.polymul(n2, d1)), np.polymul(d1, d2))
+
+
+def series(y1, y2) -> tuple[np.ndarray, np.ndarray]:
+    """Admittance of two admittances (num, den) in series: Y1 Y2 / (Y1 + Y2)."""
+    (n1, d1), (n2, d2) = y1, y2
+    return _tidy(np.polymul(n1, n2), np.polyadd(np.polymul(d1, n2), np.polymul(d2, n1)))
+
+
+def _tidy(num, den):
+    num, den = _trim(num), _trim(den)
+    if not np.any(num):
+        return np.zeros(1), np.ones(1)
+    return _cancel_s(num, den)
 
 
 def _cancel_s(num, den):
@@ -183,7 +199,11 @@ class Realisation:
 
 def realise(tree, values: dict) -> Realisation:
     """State-space realisation of G(s) = s·Y(s) for the given element values."""
-    num, den = admittance(tree, values)
+    return realise_admittance(*admittance(tree, values))
+
+
+def realise_admittance(num, den) -> Realisation:
+    """State-space realisation of G(s) = s·Y(s) for an admittance Y = num/den (polynomials in s)."""
     num = np.polymul(num, [1.0, 0.0])
     num, den = _cancel_s(_trim(num), _trim(den))
     if not np.any(num):
@@ -269,6 +289,17 @@ class NetworkForce:
         self.hold = FirstOrderHold(self.real.A, self.real.B) if self.real.n_states else None
         self.x = np.zeros(self.real.n_states)
         self.delta_prev = 0.0
+        self.h = H_FIRST
+        self._imp_h = None
+
+    def impedance(self) -> tuple[float, float, float]:
+        """(K [N/m], C [N·s/m], B [kg]) the network shows over a step (see cosim_kernel.impedance):
+        the direct terms d0, d1, d2 and the state modes that settle within the last step."""
+        if self._imp_h != self.h:
+            r = self.real
+            self._imp = imp.step_impedance(r.d, r.A, r.B, r.C, self.h)
+            self._imp_h = self.h
+        return self._imp
 
     @property
     def uses_acceleration(self) -> bool:
@@ -285,6 +316,7 @@ class NetworkForce:
         if self.hold is not None:
             self.x = self.hold.step(self.x, self.delta_prev, delta_end, h)
         self.delta_prev = delta_end
+        self.h = h
 
     def state(self):
         return self.x.copy(), self.delta_prev

@@ -18,11 +18,20 @@ so ``u = J q`` with a constant 3×5 Jacobian, and a force F at the point adds
 for velocities and accelerations.  A body also has a port ``cog`` whose axes
 are its own coordinates (``cog.yaw.x`` is the yaw angle, ``cog.yaw.F`` a yaw
 moment [N·m]).
+
+Impedance: every port axis takes the stiffness, damping and inertance of what is
+attached there (``<port>.<ax>.K/.C/.B``), and ``cog`` full matrices over the body's
+coordinates (``cog.y.K_yaw``: the lateral force's stiffness on yaw, as creep gives).
+They map to the coordinates as Jᵀ·K·J, and over a step the body integrates
+(M + B_q) q'' + C_q q' + K_q q = Q + K_q q_n + C_q q'_n exactly (Q the generalised
+force of its inputs, q_n, q'_n its motion at the step's start).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from . import impedance as imp
+from .integrators import LinearStep
 from .slave import PortSlave
 
 DOFS = ("y", "z", "roll", "pitch", "yaw")
@@ -81,7 +90,8 @@ class RigidBodySlave(PortSlave):
             for ax in AXES:
                 self.input(f"{port}.{ax}.F", 0.0, f"force on the body at {port}, axis {ax}", "N")
                 self._force_names.append(f"{port}.{ax}.F")
-        deps = tuple(self._force_names)
+        self._impedance_inputs()
+        deps = tuple(self._force_names) + tuple(self._inertance_names)
         for k, dof in enumerate(self.DOF):
             unit = "rad" if ANGLE[dof] else "m"
             self.output(f"cog.{dof}.x", lambda k=k: self.q[k], (), f"{dof}", unit)
@@ -97,6 +107,51 @@ class RigidBodySlave(PortSlave):
         self._port_forces = [f"{port}.{ax}.F" for port in self.PORTS for ax in AXES]
         self._cog_forces = [f"cog.{d}.F" for d in self.DOF]
         self.initialise()
+
+    def _impedance_inputs(self) -> None:
+        """Port impedance inputs in one array (port, axis, kind), cog's in another (diagonal, pairs)."""
+        ports = list(self.PORTS)
+        self.arrays["ports"] = arr = np.zeros(9 * len(ports))
+        self._inertance_names = []
+        for k, port in enumerate(ports):
+            for i, ax in enumerate(AXES):
+                for q, kind in enumerate(imp.KINDS):
+                    name = f"{port}.{ax}.{kind}"
+                    self.array_input(name, arr, 9 * k + 3 * i + q, f"{kind} of the attachments at {port}, {ax}",
+                                     imp.UNITS[kind])
+                    if kind == "B":
+                        self._inertance_names.append(name)
+        pairs = [(a, b) for a in self.DOF for b in self.DOF if a != b]
+        self._cog_entries = self.impedance_inputs("cog", self.DOF, pairs)
+        self._inertance_names += [f"cog.{d}.B" for d in self.DOF]
+        n = len(self.DOF)
+        idx = {d: i for i, d in enumerate(self.DOF)}
+        # positions of the cog entries in the (3, n, n) stack of K, C, B matrices
+        self._cog_flat = np.array([imp.KINDS.index(kind) * n * n + idx[a] * n + idx[b]
+                                   for kind, a, b in self._cog_entries], dtype=int)
+        self._imp_seen = None
+        self.stepper = LinearStep(n)
+
+    def _effective(self):
+        """(M_q, C_q, K_q) with the impedance of every attachment, recomputed when an input changed."""
+        ports, cog = self.arrays["ports"], self.arrays["cog"]
+        seen = ports.tobytes() + cog.tobytes()
+        if seen == self._imp_seen:
+            return self._eff
+        n = len(self.DOF)
+        stack = np.zeros(3 * n * n)
+        stack[self._cog_flat] = cog
+        Kc, Cc, Bc = stack.reshape(3, n, n)
+        per = ports.reshape(-1, 3)  # rows: stacked port axes; columns K, C, B
+        J, JT = self._J, self._JT
+        M = np.diag(self.M) + JT @ (per[:, 2:3] * J) + Bc
+        C = JT @ (per[:, 1:2] * J) + Cc
+        K = JT @ (per[:, 0:1] * J) + Kc
+        stiff = bool(np.any(C) or np.any(K))
+        self._eff = (M, C, K, stiff, not (np.any(per[:, 2]) or np.any(Bc)))
+        self._imp_seen = seen
+        self._step_h = None
+        return self._eff
 
     # -- geometry ------------------------------------------------------------
     def _value(self, expr: str) -> float:
@@ -125,6 +180,7 @@ class RigidBodySlave(PortSlave):
                 raise ValueError(f"{name} must be > 0, got {v}")
             masses.append(v)
         self.M = np.array(masses)
+        self._imp_seen = None
         self.q = np.array([float(self.p[f"{d}0"]) for d in self.DOF])
         self.qd = np.array([float(self.p[f"{d}_v0"]) for d in self.DOF])
         self._invalidate()
@@ -160,14 +216,24 @@ class RigidBodySlave(PortSlave):
 
     def qdd(self) -> np.ndarray:
         if self._qdd is None:
-            self._qdd = self.generalised_force() / self.M
+            M, _, _, _, diagonal = self._effective()
+            Q = self.generalised_force()
+            self._qdd = Q / self.M if diagonal else np.linalg.solve(M, Q)
         return self._qdd
 
     def do_step(self, current_time, step_size):
-        a = self.qdd()  # forces held over the step: exact integration
         h = step_size
-        self.q = self.q + h * self.qd + 0.5 * h * h * a
-        self.qd = self.qd + h * a
+        M, C, K, stiff, _ = self._effective()
+        if not stiff:  # forces held over the step: exact integration
+            a = self.qdd()
+            self.q = self.q + h * self.qd + 0.5 * h * h * a
+            self.qd = self.qd + h * a
+        else:
+            if self._step_h != h:
+                self.stepper.set(M, C, K, h)
+                self._step_h = h
+            g = self.generalised_force() + K @ self.q + C @ self.qd
+            self.q, self.qd = self.stepper.step(self.q, self.qd, g)
         self._invalidate()
         self.time = current_time + step_size
         return True

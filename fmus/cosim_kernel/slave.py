@@ -5,6 +5,11 @@ Port convention (see the project's DESIGN notes): a body exposes outputs
 element exposes inputs ``<terminal>.<axis>.x/.v/.a`` and an output
 ``<terminal>.<axis>.F`` (the force it exerts on that terminal's body).
 
+An element also outputs its impedance at each terminal (``<t>.<axis>.K/.C/.B`` and
+cross terms ``<t>.<axis>.K_<axis2>``; see ``cosim_kernel.impedance``), and a body takes
+the sum of its attachments' impedance at each port as inputs of the same names, so it
+can integrate its own coupling implicitly.
+
 Outputs are computed when read, from the current state and the current inputs,
 so direct feedthrough (an inerter's force from an acceleration, a body's
 acceleration from a force) is exact at every communication point.
@@ -15,9 +20,12 @@ from __future__ import annotations
 
 import pickle
 
+import numpy as np
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
+
+from . import impedance as imp
 
 _TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
 
@@ -31,6 +39,8 @@ class PortSlave(Fmi2Slave):
         self.u: dict = {}
         self.output_dependencies: dict[str, list[str]] = {}
         self.units: dict[str, str] = {}  # written into modelDescription.xml by the build
+        self.arrays: dict[str, np.ndarray] = {}  # inputs kept in numpy arrays (impedance), saved with the state
+        self._array_inputs: dict[str, tuple] = {}  # input name -> (array, index)
         self.time = 0.0
 
     # -- registration -------------------------------------------------------
@@ -55,6 +65,39 @@ class PortSlave(Fmi2Slave):
             self.units[name] = unit
         self.register_variable(Real(name, start=start, **kw), nested=False)
 
+    def array_input(self, name: str, array: np.ndarray, index: int, description: str = "",
+                    unit: str | None = None):
+        """A continuous real input whose value lives in ``array[index]`` (set straight into it)."""
+        self._array_inputs[name] = (array, index)
+        kw = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                  description=description, getter=lambda: float(array[index]),
+                  setter=lambda v: array.__setitem__(index, v))
+        if unit:
+            self.units[name] = unit
+        self.register_variable(Real(name, start=0.0, **kw), nested=False)
+
+    def impedance_inputs(self, port: str, axes, pairs=(), key: str | None = None) -> list[tuple]:
+        """Inputs for the impedance of what is attached at ``port`` (the sum over its elements), kept
+        in the array ``self.arrays[key or port]``; returns (kind, force axis, motion axis) per entry."""
+        entries = imp.names(port, axes, pairs)
+        arr = self.arrays[key or port] = np.zeros(len(entries))
+        for k, (name, kind, ax, ax2) in enumerate(entries):
+            unit = imp.UNITS[kind] if ax == ax2 and ax in ("x", "y", "z") else None
+            what = {"K": "stiffness", "C": "damping", "B": "inertance"}[kind]
+            self.array_input(name, arr, k, f"{what} of the attachments at {port} ({ax} on {ax2})", unit)
+        return [(kind, ax, ax2) for _, kind, ax, ax2 in entries]
+
+    def impedance_outputs(self, terminal: str, axes, value, depends=(), pairs=(), kinds="KCB") -> None:
+        """Outputs of the element's impedance at ``terminal``: ``value(kind, axis, axis2)`` [SI]; the
+        diagonal ``kinds`` of every axis (an element without inertance leaves out B) and K, C of ``pairs``."""
+        for name, kind, ax, ax2 in imp.names(terminal, axes, pairs):
+            if ax == ax2 and kind not in kinds:
+                continue
+            unit = imp.UNITS[kind] if ax == ax2 and ax in ("x", "y", "z") else None
+            what = {"K": "stiffness", "C": "damping", "B": "inertance"}[kind]
+            self.output(name, lambda q=kind, a=ax, b=ax2: value(q, a, b), depends,
+                        f"{what} seen by the body at {terminal} ({ax} force on {ax2} motion)", unit)
+
     def output(self, name: str, getter, depends=(), description: str = "", unit: str | None = None,
                discrete: bool = False):
         """A real output computed by ``getter()``; ``depends`` lists the inputs it reads directly."""
@@ -73,7 +116,7 @@ class PortSlave(Fmi2Slave):
             if isinstance(var, Real):
                 get[vr] = var.getter
                 if var.causality == Fmi2Causality.input:
-                    put[vr] = (self.u, var.name)
+                    put[vr] = self._array_inputs.get(var.name, (self.u, var.name))
                 elif var.setter is not None:
                     put[vr] = var.setter
         self._rget, self._rput = get, put
@@ -122,12 +165,15 @@ class PortSlave(Fmi2Slave):
     def _get_fmu_state(self):
         # parameters and inputs are flat dicts of scalars and strings: a shallow copy is a full copy;
         # internal_state() returns copies of anything mutable
-        return {"p": dict(self.p), "u": dict(self.u), "time": self.time, "internal": self.internal_state()}
+        return {"p": dict(self.p), "u": dict(self.u), "time": self.time, "internal": self.internal_state(),
+                "arrays": {k: a.copy() for k, a in self.arrays.items()}}
 
     def _set_fmu_state(self, state):
         self.p.update(state["p"])
         self.u.update(state["u"])
         self.time = state["time"]
+        for k, a in state.get("arrays", {}).items():
+            self.arrays[k][:] = a
         self.restore_internal_state(state["internal"])  # restore_internal_state copies what it keeps
 
     @staticmethod

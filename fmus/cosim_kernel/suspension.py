@@ -10,7 +10,9 @@ elements ``k_<axis>``, ``k2_<axis>``, ``k3_<axis>`` [N/m], ``c_<axis>``,
 ``c2_<axis>`` [N·s/m], ``b_<axis>``, ``b2_<axis>`` [kg] (see
 cosim_kernel.network; write the network with the plain names, e.g.
 ``k || (k2 + c)``).  One FMU instead of three one-axis struts: the same physics
-as ``strut``, a third of the co-simulation traffic.
+as ``strut``, a third of the co-simulation traffic.  Impedance outputs
+``<t>.<axis>.K/.C/.B`` per axis, the same at both terminals (see cosim_kernel.impedance;
+``.B`` is zero in ``suspension``, whose networks pass no acceleration through).
 """
 from . import network as net
 from .slave import PortSlave
@@ -46,10 +48,14 @@ class SuspensionSlave(PortSlave):
                         "N")
             self.output(f"deflection_{ax}", lambda ax=ax: self.delta(ax), (f"top.{ax}.x", f"bottom.{ax}.x"),
                         f"extension along {ax}", "m")
+        self._imp, self._imp_h = None, None
+        for t in ("top", "bottom"):
+            self.impedance_outputs(t, AXES, self.impedance, kinds="KCB" if self.ACCELERATION else "KC")
         self.initialise()
 
     def initialise(self):
         self._forces = {}
+        self._imp = None
         self.nets = {}
         for ax in AXES:
             values = {name: float(self.p[f"{name}_{ax}"]) for name in ELEMENTS}
@@ -61,6 +67,12 @@ class SuspensionSlave(PortSlave):
                 raise ValueError(f"network_{ax} {self.p[f'network_{ax}']!r} passes acceleration straight "
                                  f"through (an inerter in parallel): use the FMU 'suspension_inerter'")
             self.nets[ax].delta_prev = self.delta(ax)
+
+    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+        table = self._imp
+        if table is None:
+            table = self._imp = {(q, a): v for a in AXES for q, v in zip("KCB", self.nets[a].impedance())}
+        return table[(kind, ax)]
 
     def delta(self, ax: str) -> float:
         return self.u[f"top.{ax}.x"] - self.u[f"bottom.{ax}.x"]
@@ -85,6 +97,8 @@ class SuspensionSlave(PortSlave):
         for ax in AXES:
             self.nets[ax].step(self.delta(ax), step_size)
         self._forces = {}
+        if step_size != self._imp_h:  # the impedance of series branches depends on the step
+            self._imp, self._imp_h = None, step_size
         self.time = current_time + step_size
         return True
 
@@ -95,3 +109,4 @@ class SuspensionSlave(PortSlave):
         for ax in AXES:
             self.nets[ax].restore(s[ax])
         self._forces = {}
+        self._imp = None

@@ -19,7 +19,8 @@ from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
 from cosim.fmi.model import FmuInfo
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "implicit")
+ALGORITHMS = ("auto", "jacobi", "gauss-seidel", "implicit")
+DEFAULT_ENERGY_WARNING = 0.01  # coupling energy / energy that crossed the connection
 
 
 @dataclass
@@ -56,11 +57,18 @@ class Orchestration:
     log_patterns: list[str]
     decimation: int
     implicit: dict = field(default_factory=dict)  # tolerance, max_iterations, acceleration, min_step_size
+    impedance: bool = False  # explicit masters: bodies integrate with their attachments' K, C, B
+    energy_warning: float = DEFAULT_ENERGY_WARNING
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
     source_inputs: list = field(default_factory=list)  # cosim.coupling.sources.SourceInput
     driven_by: dict = field(default_factory=dict)  # input -> JSON path of what drives it
+
+    @property
+    def gauss_seidel(self) -> bool:
+        """Instances step in dependency order (auto and gauss-seidel), else all on predicted inputs."""
+        return self.algorithm in ("auto", "gauss-seidel")
 
     @property
     def description(self) -> str:
@@ -175,7 +183,7 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
         raw["stop_time"] = stop_time
     if step_size is not None:
         raw["step_size"] = step_size
-    alg = raw.get("algorithm", "gauss-seidel")
+    alg = raw.get("algorithm", "auto")
     alg = {"name": alg} if isinstance(alg, str) else dict(alg)
     if algorithm is not None:
         if algorithm not in ALGORITHMS:
@@ -203,7 +211,12 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
                          step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),
                          order=alg.get("order"), solve_initial_loops=bool(alg.get("solve_initial_loops", True)),
                          track=raw.get("track"), log_patterns=log.get("signals", ["*"]),
-                         decimation=int(log.get("decimation", 1)), implicit=alg)
+                         decimation=int(log.get("decimation", 1)), implicit=alg,
+                         impedance=bool(alg.get("impedance", alg["name"] == "auto")),
+                         energy_warning=float(alg.get("energy_warning", DEFAULT_ENERGY_WARNING)))
+    if orch.impedance and orch.algorithm == "implicit":
+        raise CosimError(f"{path}: algorithm.impedance: the implicit master iterates every coupling; impedance "
+                         f"coupling is for the explicit masters (auto, jacobi, gauss-seidel)")
     _resolve_fmus(orch)
     _check_parameters(orch, sets)
     _expand_connections(orch)

@@ -83,7 +83,7 @@ def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunR
     logger = None
     try:
         instances.update(instantiate(orch))
-        master = make_master(orch, instances, external)
+        master = make_master(orch, instances, external, opts.log)
         if opts.log:
             logger = open_log(orch, master, external, opts.output)
             master.logger = logger
@@ -147,12 +147,12 @@ def instantiate(orch: _orch.Orchestration) -> dict[str, FmuInstance]:
     return instances
 
 
-def make_master(orch: _orch.Orchestration, instances: dict, external) -> Master:
+def make_master(orch: _orch.Orchestration, instances: dict, external, logging: bool = True) -> Master:
     if orch.algorithm == "implicit":
         from cosim.coupling.implicit import ImplicitMaster
 
-        return ImplicitMaster(orch, instances, external)
-    return Master(orch, instances, external)
+        return ImplicitMaster(orch, instances, external, logging=logging)
+    return Master(orch, instances, external, logging=logging)
 
 
 def open_log(orch: _orch.Orchestration, master: Master, external, output) -> McapLog:

@@ -30,13 +30,15 @@ from cosim.coupling.master import Master, RunStats, extrapolation_weights
 
 
 class ImplicitMaster(Master):
-    def __init__(self, orch, instances: dict, track_source=None, logger=None):
+    explicit = False  # every iteration sets every coupled input
+
+    def __init__(self, orch, instances: dict, track_source=None, logger=None, logging: bool = True):
         for name, info in orch.fmus.items():
             if not info.can_get_set_state:
                 raise CosimError(f"{orch.path}: instances.{name}: the implicit master rolls FMUs back, but "
                                  f"{info.path.name} cannot save its state (canGetAndSetFMUstate is false); "
                                  f"use algorithm 'jacobi' or 'gauss-seidel'")
-        super().__init__(orch, instances, track_source, logger)
+        super().__init__(orch, instances, track_source, logger, logging)
         spec = orch.implicit
         self.tol = float(spec.get("tolerance", 1e-7))
         self.max_iter = int(spec.get("max_iterations", 50))

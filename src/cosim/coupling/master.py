@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from cosim.coupling import plan as _plan
+from cosim.coupling.impedance import ImpedanceCoupling
 from cosim.errors import CosimError, SimulationStopped
 
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
@@ -88,12 +89,13 @@ class Call(NamedTuple):
 
 
 class Batch(NamedTuple):
-    """An :class:`cosim.coupling.plan.EvalBatch` bound: gather, sums, calls."""
+    """An :class:`cosim.coupling.plan.EvalBatch` bound: gather, sums, impedance products, calls."""
 
     dst: np.ndarray
     src: np.ndarray
     sum_dst: np.ndarray | None
     sum_src: np.ndarray | None
+    prod: tuple | None  # (dst, b, a, dst unique): buf[dst] += buf[b] · buf[a]
     calls: list
 
 
@@ -113,14 +115,15 @@ class Step(NamedTuple):
 class Master:
     """Steps initialised FMU instances (``instances``: name → FmuInstance) over a time grid."""
 
-    def __init__(self, orch, instances: dict, track_source=None, logger=None):
+    explicit = True  # before a step, set only the inputs that change over it
+    def __init__(self, orch, instances: dict, track_source=None, logger=None, logging: bool = True):
         self.orch, self.inst, self.track, self.logger = orch, instances, track_source, logger
         self.names = list(orch.instances)
         self.algorithm = orch.algorithm
         self.order = orch.extrapolation
         self.t = orch.start_time
         targets = [it.target for it in track_source.inputs] if track_source else []
-        self.plan = _plan.build(orch, targets)
+        self.plan = _plan.build(orch, targets, logging)
         self.schedule, self.table = self.plan.schedule, self.plan.table
         self.buf = np.zeros(self.table.size)
         for s, value in self.plan.start_values.items():
@@ -143,28 +146,44 @@ class Master:
         for s in plan.steps:
             fmu = self.inst[s.instance]
             comp, f_set, f_get, f_step = fmu.raw()
-            self.steps.append(Step(comp, f_set, f_step, fmu.bind(s.inputs, self.xin, s.start) if s.inputs else None,
+            n = s.changing - s.start if self.explicit else len(s.inputs)  # held inputs keep the evaluation's
+            self.steps.append(Step(comp, f_set, f_step, fmu.bind(s.inputs[:n], self.xin, s.start) if n else None,
                                    (s.fresh_end.pos, s.fresh_end.slot) if s.fresh_end else None,
                                    (s.fresh_mid.pos, s.fresh_mid.slot) if s.fresh_mid else None,
                                    fmu.bind(s.prelim, buf, s.prelim_slot) if s.prelim else None, f_get))
         self.in_slots, self.theta, self.track_pos = plan.in_slots, plan.theta, plan.external_pos
 
     def _bound(self, batches) -> list[Batch]:
-        return [Batch(b.dst, b.src, b.sum_dst, b.sum_src, [self.calls[k] for k in b.ops]) for b in batches]
+        return [Batch(b.dst, b.src, b.sum_dst, b.sum_src,
+                      (b.prod_dst, b.prod_b, b.prod_a, len(set(b.prod_dst)) == len(b.prod_dst))
+                      if b.prod_dst is not None else None,
+                      [self.calls[k] for k in b.ops]) for b in batches]
 
     # -- evaluation at a communication point -----------------------------------------
     def _evaluate(self, ops) -> None:
         buf = self.buf
-        for dst, srcs, sum_dst, sum_src, calls in ops:
+        for dst, srcs, sum_dst, sum_src, prod, calls in ops:
             if len(dst):
                 buf[dst] = buf[srcs]
                 if sum_dst is not None:
                     np.add.at(buf, sum_dst, buf[sum_src])
+                if prod is not None:
+                    if prod[3]:  # each force input once: a plain indexed add (np.add.at is slow)
+                        buf[prod[0]] += buf[prod[1]] * buf[prod[2]]
+                    else:
+                        np.add.at(buf, prod[0], buf[prod[1]] * buf[prod[2]])
             for comp, f_set, sb, f_get, gb in calls:
                 if sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
                     self._fmu_failed(comp, "fmi2SetReal")
                 if gb is not None and f_get(comp, gb[0], gb[1], gb[2]) > 1:
                     self._fmu_failed(comp, "fmi2GetReal")
+
+    def covered_tears(self) -> np.ndarray:
+        """Per torn input: whether impedance coupling covers it (an element's acceleration input whose
+        inertance a body takes), so the loop through it is an inertance loop solved at every point."""
+        imp = self.plan.impedance
+        prod_a = set(imp.prod_a.tolist()) if imp else set()
+        return np.array([self.table.slot[t] in prod_a for t in self.schedule.torn], dtype=bool)
 
     def _implied_tears(self) -> np.ndarray:
         """What the loop implies for each torn input: the sum of its sources now."""
@@ -215,24 +234,30 @@ class Master:
         stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.schedule.gs_order)
         stats.initial_loop_iterations = self._start_point(tr_at[0] if len(self.track_pos) else None)
         self.buf[self.table.iterations] = 1.0
-        tears = _Tears(self) if self.schedule.torn else None
+        tears = _Tears(self, solve=self.orch.impedance) if self.schedule.torn else None
         inputs = _InputPredictor(self.buf, self.in_slots, extrapolation_weights(self.order, self.theta))
+        imp = None
+        if self.plan.impedance:
+            imp = ImpedanceCoupling(self.plan.impedance, self.buf, self.xin,
+                                    extrapolation_weights(self.order, np.array([0.5]))[:, 0])
+            imp.start()
         log_idx = self._log_index()
         self._check_finite(t0)
         self._log_point(t0, log_idx)
         wall0 = _time.perf_counter()
-        max_res = self._loop(t0, h, n_steps, tr_at, tr_step, inputs, tears, log_idx, progress)
+        max_res = self._loop(t0, h, n_steps, tr_at, tr_step, inputs, tears, imp, log_idx, progress)
         return self._finish(stats, wall0, n_steps, h, max_res)
 
-    def _loop(self, t0, h, n_steps, tr_at, tr_step, inputs: "_InputPredictor", tears: "_Tears | None", log_idx,
-              progress) -> float:
+    def _loop(self, t0, h, n_steps, tr_at, tr_step, inputs: "_InputPredictor", tears: "_Tears | None",
+              imp: ImpedanceCoupling | None, log_idx, progress) -> float:
         """The stepping loop, written out (it runs once per communication step): the inputs for the
         step t → t + h, every instance's doStep, the evaluation at the new point.  Returns the
         largest loop residual."""
         buf, xin, in_slots, steps, ops = self.buf, self.xin, self.in_slots, self.steps, self.ops_step
         ext, ext_pos = slice(self.table.external0, self.table.external0 + len(self.track_pos)), self.track_pos
         order = self.order
-        set_first = self.algorithm == "gauss-seidel" or order > 0  # Jacobi with hold keeps what the evaluation set
+        # Jacobi with hold and without impedance keeps what the evaluation set
+        set_first = self.orch.gauss_seidel or order > 0 or imp is not None
         rows, dense, hist, hist_flat, wrot, tmp = inputs.rows, inputs.dense, inputs.hist, inputs.flat, \
             inputs.wrot, inputs.tmp
         dot, multiply, add_reduce = np.dot, np.multiply, np.add.reduce
@@ -254,6 +279,8 @@ class Master:
                         xin[ext_pos] = tr_step[n]
                 else:
                     xin[:] = u0
+                if imp is not None:
+                    imp.step_inputs(n)
             for comp, f_set, f_step, sb, f_end, f_mid, prelim, f_get in steps:
                 if f_end is not None:
                     xin[f_end[0]] = buf[f_end[1]]
@@ -276,6 +303,8 @@ class Master:
                 res = tears.settle()
                 if res > max_res:
                     max_res = res
+            if imp is not None:
+                imp.record(n + 1)
             point_done(n, t, log_idx, progress)
         return max_res
 
@@ -405,9 +434,16 @@ class _InputPredictor:
 
 class _Tears:
     """Torn inputs of algebraic loops: predicted linearly at most before each evaluation (a quadratic
-    prediction amplifies the loop gain 7x, not 3x), and the mismatch afterwards."""
+    prediction amplifies the loop gain 7x, not 3x), and the mismatch afterwards.
 
-    def __init__(self, master: Master):
+    With ``solve`` (impedance coupling), the loop is then solved exactly where it is linear, without
+    evaluating again: the sensitivity S of every signal to the torn inputs is measured once at the
+    start (one evaluation per torn input), and after each evaluation the buffer moves by S·Δ with
+    Δ = (I − J)⁻¹·(implied − predicted), J the loop's own rows of S.  Inertance loops are linear
+    (forces b·a, accelerations F/(m + B)), so the accelerations and inerter forces at every point
+    are those of the solved loop.  A loop found nonlinear at the start is only predicted."""
+
+    def __init__(self, master: Master, solve: bool = False):
         self.buf, self.order = master.buf, master.order
         self.tear0, self.nt = master.table.tear0, len(master.schedule.torn)
         self.slot_residual = master.table.residual
@@ -417,6 +453,7 @@ class _Tears:
         self.th1 = [float(v) for v in self.buf[self.tear0:self.tear0 + self.nt]]  # solved at the start
         self.th2 = list(self.th1)
         self.pred = self.th1
+        self.solver = _LoopSolver.measure(master) if solve else None
 
     def _implied(self) -> list[float]:
         item = self.buf.item
@@ -429,7 +466,62 @@ class _Tears:
         self.buf[self.tear0:self.tear0 + self.nt] = self.pred
 
     def settle(self) -> float:
-        self.th2, self.th1 = self.th1, self._implied()
-        res = max([abs(a - b) for a, b in zip(self.th1, self.pred)])
+        implied = self._implied()
+        res = max([abs(a - b) for a, b in zip(implied, self.pred)])
+        if self.solver is not None:
+            self.solver.correct(np.subtract(implied, self.pred))
+            implied = [float(v) for v in self.buf[self.tear0:self.tear0 + self.nt]]
+        self.th2, self.th1 = self.th1, implied
         self.buf[self.slot_residual] = res
         return res
+
+
+class _LoopSolver:
+    """The linear correction of the torn inputs and of every signal that depends on them."""
+
+    def __init__(self, buf, rows: np.ndarray, S: np.ndarray, inv: np.ndarray):
+        self.buf, self.rows, self.S, self.inv = buf, rows, S, inv
+
+    @classmethod
+    def measure(cls, master: Master) -> "_LoopSolver | None":
+        buf, n, t0 = master.buf, len(master.schedule.torn), master.table.tear0
+        covered = master.covered_tears()
+        if not covered.any():
+            return None
+        base = buf.copy()
+        S = np.zeros((len(buf), n))
+        for k in np.flatnonzero(covered):
+            col = cls._column(master, base, t0 + k)
+            if col is None:
+                return None  # a nonlinear loop: predicted, not solved
+            S[:, k] = col
+        buf[:] = base
+        master._evaluate(master.ops_init)
+        S[np.abs(S) < 1e-12 * max(1.0, float(np.abs(S).max()))] = 0.0
+        J = np.array([S[s].sum(axis=0) for s in master.plan.tear_src])  # implied torn values over torn values
+        try:
+            inv = np.linalg.inv(np.eye(n) - J)
+        except np.linalg.LinAlgError:
+            return None
+        rows = np.flatnonzero(np.any(S != 0.0, axis=1))
+        return cls(buf, rows, S[rows], inv)
+
+    @staticmethod
+    def _column(master: Master, base: np.ndarray, slot: int) -> np.ndarray | None:
+        """d(every signal)/d(one torn input) by central differences; None where it is not linear."""
+        buf = master.buf
+        eps = 1e-4 * max(1.0, abs(base[slot]))
+        diff = []
+        for e in (eps, -eps):
+            buf[:] = base
+            buf[slot] += e
+            master._evaluate(master.ops_init)
+            diff.append((buf - base) / e)
+        if not np.allclose(diff[0], diff[1], rtol=1e-6, atol=1e-9 * max(1.0, float(np.abs(diff[0]).max()))):
+            return None
+        return 0.5 * (diff[0] + diff[1])
+
+    def correct(self, residual: np.ndarray) -> None:
+        self.buf[self.rows] += self.S @ (self.inv @ residual)
+
+

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.coupling import graph as _graph
+from cosim.coupling import impedance as _imp
 from cosim.errors import CosimError
 
 SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
@@ -93,6 +94,9 @@ class EvalBatch:
     sum_dst: np.ndarray | None
     sum_src: np.ndarray | None
     ops: list[int]  # indices into Plan.eval_ops
+    prod_dst: np.ndarray | None = None  # impedance: buf[prod_dst] += buf[prod_b] · buf[prod_a]
+    prod_b: np.ndarray | None = None
+    prod_a: np.ndarray | None = None
 
 
 @dataclass
@@ -108,12 +112,14 @@ class Fresh:
 
 @dataclass
 class StepOp:
-    """One instance's step: its driven inputs are ``xin[start:stop]``; Gauss-Seidel's fresh values."""
+    """One instance's step: its driven inputs are ``xin[start:stop]``, those that change over the step
+    first (``xin[start:changing]``; the held ones keep what the evaluation set); Gauss-Seidel's fresh values."""
 
     instance: str
     inputs: list[str]
     start: int
     stop: int
+    changing: int = 0
     fresh_end: Fresh = field(default_factory=Fresh)  # used at the step's end: the value itself
     fresh_mid: Fresh = field(default_factory=Fresh)  # used at mid-step: averaged with the value at t_n
     prelim: list[str] = field(default_factory=list)  # state outputs read right after the step
@@ -135,6 +141,7 @@ class Plan:
     tear_src: list[list[int]]  # per torn input: the slots its sources sum
     start_values: dict[int, float]  # input slot → value before the first evaluation
     logged: list[str] = field(default_factory=list)
+    impedance: "_imp.ImpedancePlan | None" = None  # impedance coupling, when on
 
 
 # -- building ------------------------------------------------------------------------------
@@ -147,9 +154,15 @@ class _Interface:
     outputs: dict[str, list[str]]
     depends: dict[str, dict[str, list[str]]]
     sources: dict[str, list[str]]  # "i.input" → ["j.output", …]
+    connections: list  # the connections the run couples (impedance ones only with impedance coupling)
 
 
-def _interface(orch) -> _Interface:
+def _couples(orch, c) -> bool:
+    """A connection into a body's impedance input couples only under impedance coupling."""
+    return orch.impedance or not _imp.body_force(orch, c.target)
+
+
+def _interface(orch, logging: bool = True) -> _Interface:
     names = list(orch.instances)
     real = {i: {n: v for n, v in orch.fmus[i].variables.items() if v.type in SIGNAL_TYPES} for i in names}
     inputs = {i: [n for n, v in real[i].items() if v.causality == "input"] for i in names}
@@ -162,7 +175,13 @@ def _interface(orch) -> _Interface:
             if var not in real[i]:
                 raise CosimError(f"{orch.path}: {c.where}: {s!r} is a String variable; String "
                                  f"variables can be parameters, not connected signals")
-    return _Interface(inputs, outputs, depends, {c.target: c.sources for c in orch.connections})
+    conns = [c for c in orch.connections if _couples(orch, c)]
+    # an output nothing reads and the log leaves out is never fetched from its FMU
+    used = {s for c in conns for s in c.sources}
+    outputs = {i: [o for o in outs if f"{i}.{o}" in used or (logging and orch.logged(f"{i}.{o}"))]
+               for i, outs in outputs.items()}
+    depends = {i: {o: depends[i][o] for o in outputs[i]} for i in names}
+    return _Interface(inputs, outputs, depends, {c.target: c.sources for c in conns}, conns)
 
 
 def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: int) -> SignalTable:
@@ -212,13 +231,16 @@ def _eval_ops(sched: _graph.Schedule, table: SignalTable, driven, src: dict[int,
     return ops
 
 
-def _batches(ops: list[EvalOp], skip: set[int], sums: list[tuple[int, int]]) -> list[EvalBatch]:
+def _batches(ops: list[EvalOp], skip: set[int], sums: list[tuple[int, int]],
+             prods: list[tuple[int, int, int]] = ()) -> list[EvalBatch]:
     """Group evaluation ops: a batch starts where an op reads what the current batch writes."""
     groups: list[list[int]] = []
     reads: set[int] = set()
     extra: dict[int, list[int]] = {}
     for d, s in sums:
         extra.setdefault(d, []).append(s)
+    for d, b, _ in prods:
+        extra.setdefault(d, []).append(b)
     for k, op in enumerate(ops):
         if k in skip:
             continue
@@ -234,9 +256,10 @@ def _batches(ops: list[EvalOp], skip: set[int], sums: list[tuple[int, int]]) -> 
         src = [s for k in g for s in ops[k].sources]
         dset = set(dst)
         sd = [(d, s) for d, s in sums if d in dset]
-        out.append(EvalBatch(np.array(dst, int), np.array(src, int),
-                             np.array([d for d, _ in sd], int) if sd else None,
-                             np.array([s for _, s in sd], int) if sd else None, g))
+        pd = [x for x in prods if x[0] in dset]
+        arr = lambda rows, k: np.array([r[k] for r in rows], int) if rows else None  # noqa: E731
+        out.append(EvalBatch(np.array(dst, int), np.array(src, int), arr(sd, 0), arr(sd, 1), g,
+                             arr(pd, 0), arr(pd, 1), arr(pd, 2)))
     return out
 
 
@@ -284,21 +307,24 @@ def _gauss_seidel(orch, sched, table, iface, steps: dict[str, StepOp], theta_of:
                 merged += [f for f in ends[j] if f[2] in before]
                 ends[j] = [f for f in ends[j] if f[2] not in before]
         steps[i].fresh_end = Fresh(np.array([f[0] for f in merged], int), np.array([f[1] for f in merged], int))
-    return _prelims(orch, sched, steps, eval_ops)
+    return _prelims(iface, sched, steps, eval_ops)
 
 
-def _prelims(orch, sched, steps: dict[str, StepOp], eval_ops: list[EvalOp]) -> set[int]:
-    """State outputs others read, read right after each step; evaluation ops left with nothing to do."""
-    consumed = {s for c in orch.connections for s in c.sources}
+def _prelims(iface, sched, steps: dict[str, StepOp], eval_ops: list[EvalOp]) -> set[int]:
+    """State outputs that later instances take fresh, read right after each step (the shortest
+    prefix of the instance's first read that holds them); evaluation ops left with nothing to do."""
+    fresh = {int(s) for op in steps.values() for f in (op.fresh_end, op.fresh_mid) for s in f.slot}
     skip = set()
     for i in sched.gs_order:
         first = next((k for k, e in enumerate(eval_ops) if e.instance == i and e.outputs), None)
         if first is None:
             continue
         e = eval_ops[first]
-        prelim = [o for o in e.outputs if o in sched.state_outputs[i]]
-        assert e.outputs[:len(prelim)] == prelim  # the schedule puts state outputs first
-        if any(f"{i}.{o}" in consumed for o in prelim):
+        state = [o for o in e.outputs if o in sched.state_outputs[i]]
+        assert e.outputs[:len(state)] == state  # the schedule puts state outputs first
+        needed = [k for k, s in enumerate(e.output_slots[:len(state)]) if s in fresh]
+        if needed:
+            prelim = state[:needed[-1] + 1]
             steps[i].prelim, steps[i].prelim_slot = prelim, e.output_slot
             first_op = next(k for k, x in enumerate(eval_ops) if x.instance == i)
             if not eval_ops[first_op].inputs and len(prelim) == len(eval_ops[first_op].outputs):
@@ -306,43 +332,59 @@ def _prelims(orch, sched, steps: dict[str, StepOp], eval_ops: list[EvalOp]) -> s
     return skip
 
 
-def build(orch, external_targets: list[str] = ()) -> Plan:
+def build(orch, external_targets: list[str] = (), logging: bool = True) -> Plan:
     """The plan of ``orch`` (a loaded :class:`cosim.orchestration.Orchestration`); ``external_targets``:
-    the inputs fed by the track and the time sources, in the order their values arrive."""
-    iface = _interface(orch)
+    the inputs fed by the track and the time sources, in the order their values arrive; without
+    ``logging`` only the outputs something reads are fetched."""
+    iface = _interface(orch, logging)
     names = list(orch.instances)
-    sched = _graph.build(names, iface.inputs, iface.outputs, iface.depends, iface.sources)
+    imp_spec = _imp.spec(orch, set(iface.sources)) if orch.impedance else None
+    graph_sources = dict(iface.sources)
+    for target, extra in (imp_spec.extra_sources.items() if imp_spec else ()):
+        graph_sources[target] = graph_sources[target] + extra  # read after the element's B output
+    sched = _graph.build(names, iface.inputs, iface.outputs, iface.depends, graph_sources)
     if orch.order is not None:
         sched.gs_order = list(orch.order)
     external = set(external_targets)
     driven = lambda full: full in iface.sources or full in external or full in sched.torn  # noqa: E731
     table = _table(orch, sched, iface, driven, len(external_targets))
     slot = table.slot
-    src = {slot[c.target]: slot[c.sources[0]] for c in orch.connections}
-    sums = [(slot[c.target], slot[s]) for c in orch.connections for s in c.sources[1:]]
+    src = {slot[c.target]: slot[c.sources[0]] for c in iface.connections}
+    sums = [(slot[c.target], slot[s]) for c in iface.connections for s in c.sources[1:]]
     src.update({slot[t]: table.external0 + k for k, t in enumerate(external_targets)})
     src.update({slot[t]: table.tear0 + k for k, t in enumerate(sched.torn)})
     eval_ops = _eval_ops(sched, table, driven, src)
+    held = {f"{i}.{n}" for i, reg in table.regions.items()
+            for n in table.variables[i][reg.driven - reg.start:reg.undriven - reg.start]
+            if _discrete(orch, f"{i}.{n}", iface.sources) or _imp.body_force(orch, f"{i}.{n}")}
+    steps, in_full = _step_ops(table, names, held)
+    theta_of = np.array([0.0 if f in held else theta(f) for f in in_full])  # θ = 0: held over the step
+    skip = _gauss_seidel(orch, sched, table, iface, steps, theta_of, eval_ops) if orch.gauss_seidel else set()
+    in_pos = {f: k for k, f in enumerate(in_full)}
+    impedance = _imp.bind_slots(imp_spec, slot, in_pos) if imp_spec else None
+    prods = list(zip(impedance.prod_dst, impedance.prod_b, impedance.prod_a)) if impedance else []
+    order = sched.gs_order if orch.gauss_seidel else names
+    return Plan(table, sched, eval_ops, _batches(eval_ops, set(), sums, prods),
+                _batches(eval_ops, skip, sums, prods), [steps[i] for i in order],
+                np.array([slot[f] for f in in_full], int), theta_of, held,
+                np.array([in_pos[t] for t in external_targets], int),
+                [[slot[s] for s in iface.sources[t]] for t in sched.torn], _start_values(orch, table),
+                _logged(orch, table), impedance)
 
+
+def _step_ops(table: SignalTable, names, held: set[str]) -> tuple[dict[str, StepOp], list[str]]:
+    """Each instance's step op over its driven inputs (those held over the step last), and every
+    driven input in step-input order."""
     steps, pos, in_full = {}, 0, []
     for i in names:
         reg = table.regions[i]
         ins = table.variables[i][reg.driven - reg.start:reg.undriven - reg.start]
-        steps[i] = StepOp(i, ins, pos, pos + len(ins))
+        moving = [n for n in ins if f"{i}.{n}" not in held]
+        ins = moving + [n for n in ins if f"{i}.{n}" in held]
+        steps[i] = StepOp(i, ins, pos, pos + len(ins), pos + len(moving))
         pos += len(ins)
         in_full += [f"{i}.{n}" for n in ins]
-    held = {f for f in in_full if _discrete(orch, f, iface.sources)}
-    theta_of = np.array([0.0 if f in held else theta(f) for f in in_full])  # θ = 0: held over the step
-    skip = set()
-    if orch.algorithm == "gauss-seidel":
-        skip = _gauss_seidel(orch, sched, table, iface, steps, theta_of, eval_ops)
-    in_pos = {f: k for k, f in enumerate(in_full)}
-    order = sched.gs_order if orch.algorithm == "gauss-seidel" else names
-    return Plan(table, sched, eval_ops, _batches(eval_ops, set(), sums), _batches(eval_ops, skip, sums),
-                [steps[i] for i in order], np.array([slot[f] for f in in_full], int), theta_of, held,
-                np.array([in_pos[t] for t in external_targets], int),
-                [[slot[s] for s in iface.sources[t]] for t in sched.torn], _start_values(orch, table),
-                _logged(orch, table))
+    return steps, in_full
 
 
 def _logged(orch, table: SignalTable) -> list[str]:

@@ -21,6 +21,9 @@ ships).  What SSP has no words for goes where other tools ignore it:
   DefaultExperiment's.
 - **Summed connections** (several outputs into one input) have no SSP
   equivalent and are refused at export, naming the connection.
+- **Impedance connections** (an element's K, C, B into a body's inputs of the
+  same names) go into the annotation, not the SSD: a master that does not
+  couple by impedance must not feed them to the bodies.  cosim restores them.
 - The SSV leaves out values equal to the FMU's own start value: the FMU is
   in the archive, so nothing is lost, and a tool that cannot set String
   parameters (fmpy 0.3) runs a system whose String parameters keep their
@@ -34,7 +37,7 @@ in the SSV are declared as ``parameter`` connectors.
 (FMUs extracted safely into a temporary folder), so ``cosim run SYSTEM.ssp``
 takes the same options as a JSON run.  Any SSP 1.0 system of FMI 2.0
 co-simulation FMUs with one-to-one connections imports; one without the
-cosim annotation runs with gauss-seidel, extrapolation 1 and the step size
+cosim annotation runs with the default algorithm (auto), extrapolation 1 and the step size
 ``stop_time / 1000`` unless ``--step-size`` says otherwise.
 """
 from __future__ import annotations
@@ -46,8 +49,9 @@ from pathlib import Path
 
 from lxml import etree
 
-from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
+from cosim.coupling.impedance import body_force
+from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
 from cosim.fmi.instance import safe_extract
 
@@ -108,9 +112,11 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
                 cand, k = f"resources/{stem}_{k}.fmu", k + 1
             fmu_names[info.path] = cand
 
+    impedance = [c for c in orch.connections if body_force(orch, c.target)]
+    plain = [c for c in orch.connections if not body_force(orch, c.target)]
     # connectors in use
     used: dict[str, dict[str, str]] = {i: {} for i in orch.instances}  # instance -> variable -> kind
-    for c in orch.connections:
+    for c in plain:
         i, v = c.target.split(".", 1)
         used[i][v] = "input"
         j, w = c.sources[0].split(".", 1)
@@ -159,9 +165,9 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
                     c = etree.SubElement(conns, _q("ssd", "Connector"), name=v, kind=used[inst][v])
                     vt = info.variables[v].type
                     etree.SubElement(c, _q("ssc", "Integer" if vt == "Enumeration" else vt))
-    if orch.connections or externals:
+    if plain or externals:
         cons = etree.SubElement(system, _q("ssd", "Connections"))
-        for c in orch.connections:
+        for c in plain:
             j, w = c.sources[0].split(".", 1)
             i, v = c.target.split(".", 1)
             etree.SubElement(cons, _q("ssd", "Connection"), startElement=j, startConnector=w,
@@ -174,6 +180,8 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
 
     raw = orch.raw
     run = {"step_size": orch.step_size, "algorithm": raw.get("algorithm"), "description": orch.description}
+    if impedance:
+        run["impedance_connections"] = [[c.sources[0], c.target] for c in impedance]
     for key in ("log", "sources"):
         if key in raw:
             run[key] = raw[key]
@@ -322,6 +330,7 @@ def to_raw(path) -> tuple[dict, Path]:
     stop = float(exp.get("stopTime", 1.0)) if exp is not None and exp.get("stopTime") else None
     if stop is None:
         raise CosimError(f"{ssd}: DefaultExperiment: expected a stopTime")
+    connections += [{"from": a, "to": b} for a, b in run.get("impedance_connections", [])]
     raw = {"description": run.get("description") or system.get("description", ""), "instances": instances,
            "connections": connections, "start_time": start, "stop_time": stop,
            "step_size": run.get("step_size", (stop - start) / 1000.0)}
