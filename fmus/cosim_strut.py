@@ -20,8 +20,8 @@ direct stiffness, damping and inertance, with the modes of series branches that
 settle within a step (see cosim_kernel.impedance); in skyhook mode C adds the
 damping now.
 
-Internal states of series branches are integrated exactly for δ linear over
-the step, between the value at the previous step's end and the value set for
+Internal states of series branches are integrated exactly for δ the cubic over
+the step that matches δ and δ' at both ends, between the value at the previous step's end and the value set for
 this step (the master sets kinematic inputs at the step's end when it
 extrapolates).
 """
@@ -75,7 +75,7 @@ class CosimStrut(PortSlave):
                                                               and tree.op == "parallel"
                                                               and net.Element("c") in tree.parts)):
             raise ValueError("skyhook mode needs damper 'c' as a parallel branch of the network")
-        self.net.delta_prev = self.delta()
+        self.net.start(self.delta(), self.u["top.z.v"] - self.u["bottom.z.v"])
 
     def delta(self) -> float:
         return self.u["top.z.x"] - self.u["bottom.z.x"]
@@ -101,7 +101,7 @@ class CosimStrut(PortSlave):
         return f
 
     def do_step(self, current_time, step_size):
-        self.net.step(self.delta(), step_size)
+        self.net.step(self.delta(), self.u["top.z.v"] - self.u["bottom.z.v"], step_size)
         self.time = current_time + step_size
         return True
 

@@ -225,13 +225,15 @@ def eigen_critical_speed(matrix_of_speed, v_lo, v_hi, tol=1e-6):
 
 
 class LinearRailVehicle:
-    """Monolithic linear model of rigid bodies joined by per-axis springs/dampers, with wheelsets on
-    linear creep contacts: M q'' + C(V) q' + K(V) q = 0 over the bodies' coordinates."""
+    """Monolithic linear model of rigid bodies joined by per-axis springs, dampers, inerters and
+    mechatronic units, with wheelsets on linear creep contacts: M q'' + C(V) q' + K(V) q = −(electrical
+    forces) over the bodies' coordinates, each unit's circuit adding its states."""
 
     def __init__(self):
         self.index = {}  # (body, coordinate) -> position in q
         self.mass = []
-        self.links = []  # (body_a, r_a, body_b, r_b, axis, k, c)
+        self.links = []  # (body_a, r_a, body_b, r_b, axis, k, c, b)
+        self.units = []  # (link index, A_e, B_e, C_e): force K_m·i of the rate δ' through its circuit
         self.contacts = []  # (wheelset, params)
 
     def body(self, name, coords, m, Ixx=0.0, Iyy=0.0, Izz=0.0):
@@ -240,9 +242,12 @@ class LinearRailVehicle:
             self.index[(name, c)] = len(self.mass)
             self.mass.append(inertia[c])
 
-    def link(self, a, ra, b, rb, axis, k, c):
-        """Spring k and damper c along ``axis`` between point ra of body a (None: ground) and rb of b."""
-        self.links.append((a, ra, b, rb, "xyz".index(axis), k, c))
+    def link(self, a, ra, b, rb, axis, k, c, b_inerter=0.0, circuit=None):
+        """Spring k, damper c and inerter b_inerter along ``axis`` between point ra of body a (None:
+        ground) and rb of b; ``circuit`` = (A, B, C): a mechatronic unit's force C x, x' = A x + B δ'."""
+        self.links.append((a, ra, b, rb, "xyz".index(axis), k, c, b_inerter))
+        if circuit is not None:
+            self.units.append((len(self.links) - 1, *circuit))
 
     def contact(self, wheelset, **p):
         self.contacts.append((wheelset, p))
@@ -262,13 +267,19 @@ class LinearRailVehicle:
                 row[j] += gain
         return row
 
+    def _row(self, link):
+        a, ra, b, rb, axis = link[:5]
+        return self._point_row(a, ra, axis) - self._point_row(b, rb, axis)
+
     def matrices(self, V):
         n = len(self.mass)
         M, C, K = np.diag(self.mass), np.zeros((n, n)), np.zeros((n, n))
-        for a, ra, b, rb, axis, k, c in self.links:
-            d = self._point_row(a, ra, axis) - self._point_row(b, rb, axis)
+        for link in self.links:
+            k, c, b = link[5:]
+            d = self._row(link)
             K += k * np.outer(d, d)
             C += c * np.outer(d, d)
+            M += b * np.outer(d, d)
         for w, p in self.contacts:
             iy, ipsi, iz, ir = (self.index[(w, c)] for c in ("y", "yaw", "z", "roll"))
             f11, f33, a, lam, r0, W = p["f11"], p["f33"], p["a"], p["lambda"], p["r0"], p["W"]
@@ -292,10 +303,23 @@ class LinearRailVehicle:
         return M, C, K
 
     def state_matrix(self, V):
+        """Over [q, q', circuit states]."""
         M, C, K = self.matrices(V)
         n = len(M)
         Mi = np.linalg.inv(M)
-        return np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
+        ne = sum(u[1].shape[0] for u in self.units)
+        A = np.zeros((2 * n + ne, 2 * n + ne))
+        A[:n, n:2 * n] = np.eye(n)
+        A[n:2 * n, :n], A[n:2 * n, n:2 * n] = -Mi @ K, -Mi @ C
+        j = 2 * n
+        for li, Ae, Be, Ce in self.units:
+            d = self._row(self.links[li])
+            m = Ae.shape[0]
+            A[n:2 * n, j:j + m] = -Mi @ np.outer(d, Ce)  # the unit's tension-positive force on the link
+            A[j:j + m, n:2 * n] = np.outer(Be, d)  # driven by the link's extension rate
+            A[j:j + m, j:j + m] = Ae
+            j += m
+        return A
 
     def response(self, V, q0: dict, t):
         """Free response q(t) (rows: times) from initial displacements q0 {(body, coord): value}."""
@@ -311,10 +335,26 @@ class LinearRailVehicle:
         return X[:, : len(self.mass)]
 
 
+def machine_circuit(p: dict):
+    """(A, B, C) of the 002 machine's force K_m·i for the unit's rate δ': i = δ'·K/(R_a + s L_a + Z_e(s)),
+    K² = K_m, Z_e a transfer function ``tf: num / den`` (002 eq. 1), realised with scipy.signal."""
+    from scipy.signal import tf2ss
+
+    km, ra, la = p.get("K_m", 70560.0), p.get("R_a", 2.3), p.get("L_a", 0.7e-3)
+    text = p["circuit1"].split(":", 1)[1]
+    num, den = ([float(x) for x in part.split()] for part in text.split("/"))
+    # 1 / (R_a + s L_a + N/D) = D / ((R_a + s L_a) D + N)
+    loop_den = np.polyadd(np.polymul([la, ra], den), num)
+    A, B, C, D = tf2ss(km * np.asarray(den), loop_den)
+    assert abs(D[0, 0]) < 1e-12
+    return A, B[:, 0], C[0]
+
+
 def rail_vehicle_from_orchestration(orch: dict) -> LinearRailVehicle:
     """The linear model of a cosim rail orchestration made of carbody/bogie/wheelset bodies,
     S1 ``suspension``/``strut`` elements and ``rail_contact`` contacts (parameters from its JSON;
-    geometry written here from the FMUs' documented port positions)."""
+    geometry written here from the FMUs' documented port positions); S2 suspensions and MS1
+    mechatronic struts with a transfer-function circuit too."""
     veh = LinearRailVehicle()
     coords = {"carbody": RAIL_COORDS, "bogie": RAIL_COORDS, "wheelset": ("y", "z", "roll", "yaw")}
     defaults = {"carbody": dict(Lc=9.5, b2=1.29, hcs=0.73, Le=12.5, hk=0.75, hc=1.5, hf=-0.6),
@@ -351,14 +391,24 @@ def rail_vehicle_from_orchestration(orch: dict) -> LinearRailVehicle:
         if spec["fmu"] == "rail_contact":
             w = ends[name]["wheelset"].split(".")[0]
             veh.contact(w, **{"kz": 1e6, **p})
-        elif spec["fmu"] == "suspension":
+        elif spec["fmu"] in ("suspension", "suspension_inerter"):
             top, bottom = ends[name]["top"], ends[name]["bottom"]
             ta, tp = top.split(".")
             ba, bp = bottom.split(".")
             for ax in "xyz":
-                if p.get(f"network_{ax}", "k || c") not in ("S1", "k || c"):
-                    raise ValueError("reference: S1 (k || c) suspensions only")
-                veh.link(ta, ports[(ta, tp)], ba, ports[(ba, bp)], ax, p.get(f"k_{ax}", 0.0), p.get(f"c_{ax}", 0.0))
+                net = p.get(f"network_{ax}", "k || c")
+                if net not in ("S1", "k || c", "S2", "k || c || b"):
+                    raise ValueError("reference: S1 (k || c) and S2 (k || c || b) suspensions only")
+                b = p.get(f"b_{ax}", 0.0) if net in ("S2", "k || c || b") else 0.0
+                veh.link(ta, ports[(ta, tp)], ba, ports[(ba, bp)], ax, p.get(f"k_{ax}", 0.0), p.get(f"c_{ax}", 0.0), b)
+        elif spec["fmu"] == "mechatronic":
+            e = ends[name]
+            ta, tp, tax = e["top.z"].split(".")
+            ba, bp, bax = e["bottom.z"].split(".")
+            if p.get("layout", "MS1") != "MS1":
+                raise ValueError("reference: mechatronic layout MS1 only")
+            veh.link(ta, ports[(ta, tp)], ba, ports[(ba, bp)], tax, p.get("k", 0.0), p.get("c_m", 0.0) + p.get("c", 0.0),
+                     p.get("b_m", 0.0) + p.get("b", 0.0), machine_circuit(p))
         elif spec["fmu"] == "strut":
             e = ends.get(name, {})
             net = p.get("network", "S2")

@@ -19,7 +19,9 @@ transmits (tension positive) by the transfer function G(s) = s·Y(s), Y being
 the velocity admittance.  G is split into a polynomial part
 d0 + d1·s + d2·s² (stiffness, damping, inertance seen directly) and a strictly
 proper rest realised as a state-space system driven by delta, integrated
-exactly for delta piecewise linear in time (first-order hold).
+exactly for delta a cubic over each step that matches the extension and its
+rate at both ends (Hermite): a branch whose time constant is near the step
+then sees a rate that does not jump at the communication points.
 """
 from __future__ import annotations
 
@@ -270,6 +272,34 @@ class FirstOrderHold:
         return phi @ x + g0 @ u0 + g1 @ (u1 - u0)
 
 
+class HermiteHold:
+    """Exact discretisation of x' = A x + B u for u the cubic over a step with u, u' given at both ends."""
+
+    def __init__(self, A: np.ndarray, B: np.ndarray):
+        self.A, self.B = A, B
+        self._h = None
+
+    def _matrices(self, h: float):
+        if h != self._h:
+            n = self.A.shape[0]
+            M = np.zeros((n + 4, n + 4))  # states x, then u, u', u'', u''' (a chain of integrators)
+            M[:n, :n] = self.A
+            M[:n, n] = self.B[:, 0]
+            M[n, n + 1] = M[n + 1, n + 2] = M[n + 2, n + 3] = 1.0
+            from scipy.linalg import expm  # here, not at import (see FirstOrderHold)
+
+            E = expm(M * h)
+            self._phi, self._gam, self._h = E[:n, :n], E[:n, n:], h
+        return self._phi, self._gam
+
+    def step(self, x: np.ndarray, u0: float, r0: float, u1: float, r1: float, h: float) -> np.ndarray:
+        """x at the step's end; u goes from u0 (rate r0) to u1 (rate r1) as a cubic."""
+        phi, gam = self._matrices(h)
+        d2 = (6.0 * (u1 - u0) - 2.0 * h * (2.0 * r0 + r1)) / (h * h)
+        d3 = (12.0 * (u0 - u1) + 6.0 * h * (r0 + r1)) / (h ** 3)
+        return phi @ x + gam @ np.array([u0, r0, d2, d3])
+
+
 class NetworkForce:
     """The force of a network for one strut: F = d0·δ + d1·δ' + d2·δ'' + C·x [N, tension
     positive], its internal states x integrated exactly for δ linear over each step."""
@@ -286,9 +316,10 @@ class NetworkForce:
         self.real = realise(tree, values)
         self.d0, self.d1, self.d2 = (float(v) for v in self.real.d)
         self.C = self.real.C[0] if self.real.n_states else np.zeros(0)
-        self.hold = FirstOrderHold(self.real.A, self.real.B) if self.real.n_states else None
+        self.hold = HermiteHold(self.real.A, self.real.B) if self.real.n_states else None
         self.x = np.zeros(self.real.n_states)
         self.delta_prev = 0.0
+        self.rate_prev = 0.0
         self.h = H_FIRST
         self._imp_h = None
 
@@ -311,16 +342,20 @@ class NetworkForce:
             f += float(self.C @ self.x)
         return f
 
-    def step(self, delta_end: float, h: float) -> None:
-        """Advance the states over a step during which δ goes linearly to ``delta_end``."""
+    def start(self, delta: float, rate: float) -> None:
+        """The extension [m] and its rate [m/s] at the start."""
+        self.delta_prev, self.rate_prev = delta, rate
+
+    def step(self, delta_end: float, rate_end: float, h: float) -> None:
+        """Advance the states over a step at whose end δ = ``delta_end``, δ' = ``rate_end``."""
         if self.hold is not None:
-            self.x = self.hold.step(self.x, self.delta_prev, delta_end, h)
-        self.delta_prev = delta_end
+            self.x = self.hold.step(self.x, self.delta_prev, self.rate_prev, delta_end, rate_end, h)
+        self.delta_prev, self.rate_prev = delta_end, rate_end
         self.h = h
 
     def state(self):
-        return self.x.copy(), self.delta_prev
+        return self.x.copy(), self.delta_prev, self.rate_prev
 
     def restore(self, s) -> None:
         self.x = np.array(s[0], dtype=float)
-        self.delta_prev = s[1]
+        self.delta_prev, self.rate_prev = s[1], s[2]

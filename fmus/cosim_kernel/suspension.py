@@ -66,13 +66,16 @@ class SuspensionSlave(PortSlave):
             if not self.ACCELERATION and self.nets[ax].uses_acceleration:
                 raise ValueError(f"network_{ax} {self.p[f'network_{ax}']!r} passes acceleration straight "
                                  f"through (an inerter in parallel): use the FMU 'suspension_inerter'")
-            self.nets[ax].delta_prev = self.delta(ax)
+            self.nets[ax].start(self.delta(ax), self.rate(ax))
 
     def impedance(self, kind: str, ax: str, ax2: str) -> float:
         table = self._imp
         if table is None:
             table = self._imp = {(q, a): v for a in AXES for q, v in zip("KCB", self.nets[a].impedance())}
         return table[(kind, ax)]
+
+    def rate(self, ax: str) -> float:
+        return self.u[f"top.{ax}.v"] - self.u[f"bottom.{ax}.v"]
 
     def delta(self, ax: str) -> float:
         return self.u[f"top.{ax}.x"] - self.u[f"bottom.{ax}.x"]
@@ -95,7 +98,7 @@ class SuspensionSlave(PortSlave):
 
     def do_step(self, current_time, step_size):
         for ax in AXES:
-            self.nets[ax].step(self.delta(ax), step_size)
+            self.nets[ax].step(self.delta(ax), self.rate(ax), step_size)
         self._forces = {}
         if step_size != self._imp_h:  # the impedance of series branches depends on the step
             self._imp, self._imp_h = None, step_size
