@@ -33,7 +33,8 @@ Impedance at the wheelset (outputs ``wheelset.<ax>.K/.C`` and the cross terms
 the forces and moments above with respect to the wheelset's motion — creep damping
 2·f11/V and 2·a²·f33/V, the creep stiffness couplings −2·f11 (y on yaw) and
 2·a·f33·λ/r0 (yaw on y), the gravitational stiffnesses, the spin terms, the flange
-spring while in contact, the vertical springs of the wheels on the rail; with
+spring while in contact, the vertical springs of the wheels that carry at least 10 %
+of their static load (a wheel near lift-off may leave the rail within the step); with
 saturation, through the saturation law's local slope (its dependence on the wheel
 load left out).
 
@@ -49,6 +50,7 @@ from cosim_kernel import creep
 from cosim_kernel.slave import PortSlave
 
 AXES = ("y", "z", "roll", "yaw")
+FIRM = 0.1  # a wheel reports its vertical contact impedance while its load is above this share of W/2
 KIN = tuple(f"wheelset.{ax}.{q}" for ax in AXES for q in ("x", "v"))
 TRACK = ("irr.y.x", "irr.y.v", "irr.z.x", "irr.z.v", "irr.cl.x", "irr.cl.v", "gauge", "curvature")
 INPUTS = KIN + ("V",) + TRACK
@@ -141,7 +143,8 @@ class CosimRailContact(PortSlave):
             key = None
             if p["saturation"] == "none":
                 flange = p["flange"] and abs(vals["y_r"]) > p["flange_gap"] + u["gauge"] / 2
-                key = (u["V"], flange, vals["Q_l"] > 0.0, vals["Q_r"] > 0.0)
+                firm = FIRM * p["W"] / 2
+                key = (u["V"], flange, vals["Q_l"] > firm, vals["Q_r"] > firm)
             if key is None or key != self._imp_key:
                 self._imp_last, self._imp_key = self._impedance(), key
             self._imp = self._imp_last
@@ -174,8 +177,9 @@ class CosimRailContact(PortSlave):
         for ax, row in (("y", dFy), ("yaw", dMz)):
             for q, cols in (("K", (0, 1)), ("C", (2, 3))):
                 out[(q, ax, "y")], out[(q, ax, "yaw")] = -row[cols[0]], -row[cols[1]]
+        firm = FIRM * W / 2  # a wheel near lift-off may leave the rail within the step: its spring stays explicit
         for q, g in (("K", p["kz"]), ("C", p["cz"])):
-            on = [g if vals[f"Q_{side}"] > 0.0 else 0.0 for side in ("l", "r")]
+            on = [g if vals[f"Q_{side}"] > firm else 0.0 for side in ("l", "r")]
             out[(q, "z", "z")] = on[0] + on[1]
             out[(q, "z", "roll")] = out[(q, "roll", "z")] = a * (on[0] - on[1])
             out[(q, "roll", "roll")] = a * a * (on[0] + on[1])

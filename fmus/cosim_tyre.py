@@ -8,12 +8,14 @@ Displacements are perturbations about static equilibrium.  With
 ``liftoff`` = true the tyre cannot pull: the total load F_static + F is
 clipped at zero, so the static wheel load ``F_static`` [N] must be given
 (quarter car: (m_s + m_u)·g).  ``contact`` is 1 while the tyre touches.
-Impedance at the wheel: ``top.z.K`` = k and ``top.z.C`` = c while in contact, 0 when
-lifted off (``top.z.B`` = 0).
+Impedance at the wheel: ``top.z.K`` = k and ``top.z.C`` = c; with ``liftoff``, only
+while the tyre carries at least 10 % of F_static (near lift-off the tyre may leave the
+road within the step, so its spring stays explicit).
 """
 from cosim_kernel.slave import PortSlave
 
 INPUTS = ("top.z.x", "top.z.v", "road.z.x", "road.z.v")
+FIRM = 0.1  # with lift-off, the impedance is reported while the load is above this share of F_static
 
 
 class CosimTyre(PortSlave):
@@ -36,8 +38,8 @@ class CosimTyre(PortSlave):
         self.impedance_outputs("top", ("z",), self.impedance, INPUTS, kinds="KC")
 
     def impedance(self, kind: str, ax: str, ax2: str) -> float:
-        if kind == "B" or not self.in_contact():
-            return 0.0
+        if kind == "B" or (self.p["liftoff"] and not self.p["F_static"] + self._linear() > FIRM * self.p["F_static"]):
+            return 0.0  # near lift-off the tyre may leave the road within the step: its spring stays explicit
         return float(self.p["k"] if kind == "K" else self.p["c"])
 
     def compression(self) -> float:

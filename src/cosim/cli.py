@@ -121,7 +121,8 @@ def _cmd_critical_speed(args) -> int:
 
     def progress(tr):
         if not args.json and not args.quiet:
-            print(f"  V {tr.speed:9.3f} m/s  decay rate {tr.sigma:+9.4f} 1/s", file=sys.stderr, flush=True)
+            print(f"  V {tr.speed:9.3f} m/s  decay rate {tr.sigma:+9.4f} 1/s"
+                  + (f"  numerical failure: {tr.numerical}" if tr.numerical else ""), file=sys.stderr, flush=True)
 
     res = cs.search(args.orchestration, args.min, args.max, points=args.points, tolerance=args.tolerance,
                     workers=args.workers or cs.default_workers(), sets=args.set or [], disturbance=args.disturb,
@@ -470,7 +471,15 @@ def entry() -> None:
     os._exit(code)
 
 
+def _warning_line(message, category, filename, lineno, line=None) -> str:
+    """A warning as one line, like the errors: ``cosim: warning: …``."""
+    return f"cosim: warning: {message}\n"
+
+
 def main(argv=None) -> int:
+    import warnings
+
+    warnings.formatwarning = _warning_line
     args = parser().parse_args(argv)
     try:
         return args.func(args)

@@ -20,7 +20,7 @@ from cosim.errors import CosimError
 from cosim.fmi.model import FmuInfo
 
 ALGORITHMS = ("auto", "jacobi", "gauss-seidel", "implicit")
-DEFAULT_ENERGY_WARNING = 0.01  # coupling energy / energy that crossed the connection
+DEFAULT_ENERGY_WARNING = 0.02  # an element's net coupling energy / the energy that crossed its connections
 
 
 @dataclass
@@ -59,6 +59,7 @@ class Orchestration:
     implicit: dict = field(default_factory=dict)  # tolerance, max_iterations, acceleration, min_step_size
     impedance: bool = False  # explicit masters: bodies integrate with their attachments' K, C, B
     energy_warning: float = DEFAULT_ENERGY_WARNING
+    energy_monitor: bool = True
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
@@ -213,7 +214,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
                          track=raw.get("track"), log_patterns=log.get("signals", ["*"]),
                          decimation=int(log.get("decimation", 1)), implicit=alg,
                          impedance=bool(alg.get("impedance", alg["name"] == "auto")),
-                         energy_warning=float(alg.get("energy_warning", DEFAULT_ENERGY_WARNING)))
+                         energy_warning=float(alg.get("energy_warning", DEFAULT_ENERGY_WARNING)),
+                         energy_monitor=bool(alg.get("energy_monitor", True)))
     if orch.impedance and orch.algorithm == "implicit":
         raise CosimError(f"{path}: algorithm.impedance: the implicit master iterates every coupling; impedance "
                          f"coupling is for the explicit masters (auto, jacobi, gauss-seidel)")

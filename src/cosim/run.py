@@ -188,12 +188,31 @@ def _run(master: Master, logger: McapLog | None) -> RunStats:
     except SimulationStopped as e:
         if logger is not None:
             logger.close()
-        raise SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else "")) from None
+        stopped = SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else ""))
+        stopped.energy_warnings = getattr(e, "energy_warnings", [])  # what the energy monitor flagged first
+        raise stopped from None
     if logger is not None:
         logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
-                                    "max_loop_residual": stats.max_loop_residual})
+                                    "max_loop_residual": stats.max_loop_residual,
+                                    "coupling_energy": json.dumps(stats.energy[:20])})
         logger.close()
     return stats
+
+
+def _energy_lines(s: RunStats, o) -> list[str]:
+    """The coupling energy monitor's verdict: the element whose coupling created the most energy."""
+    if not s.energy:
+        return []
+    worst = s.energy[0]
+    line = (f"coupling energy: at most {100 * worst['ratio']:.3g} % of the energy crossing an element "
+            f"({worst['element']}: {worst['energy']:.4g} J of {worst['crossed']:.4g} J; "
+            f"threshold {100 * o.energy_warning:g} %, see master.coupling_energy.*)")
+    out = [line]
+    over = [e for e in s.energy if e["ratio"] > o.energy_warning]
+    if over:
+        out.append(f"warning: the coupling of {', '.join(e['element'] for e in over)} created more energy than "
+                   f"the threshold: a smaller step_size or the implicit master will help")
+    return out
 
 
 def summary(result: RunResult) -> str:
@@ -201,17 +220,25 @@ def summary(result: RunResult) -> str:
     from cosim.logs import read
 
     s, o = result.stats, result.orchestration
-    lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {o.algorithm} "
+    how = {"auto": "auto (Gauss-Seidel, impedance coupling)"}.get(o.algorithm, o.algorithm)
+    if o.impedance and o.algorithm != "auto":
+        how += " with impedance coupling"
+    lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {how} "
              f"(extrapolation order {o.extrapolation}), {s.wall_time:.3f} s wall, "
              f"{s.us_per_step:.1f} µs/step, real-time factor {s.real_time_factor:.1f}"]
     if o.algorithm == "implicit":
         lines.append(f"implicit coupling: {s.iterations_per_step:.2f} iterations per step on average, "
                      f"final residual at most {s.max_loop_residual:.3g} × scale (see master.iterations)")
+    elif s.torn and s.loops_solved:
+        lines.append(f"algebraic loop(s) through {', '.join(s.torn)}: inertance loops solved at every point "
+                     f"(linear, measured at the start); largest prediction residual {s.max_loop_residual:.3g} "
+                     f"(see master.loop_residual)")
     elif s.torn:
         lines.append(f"algebraic loop(s) broken at {', '.join(s.torn)}: solved at the start "
                      f"({s.initial_loop_iterations} Newton iteration(s)), predicted afterwards; "
                      f"max loop residual {s.max_loop_residual:.3g} (see master.loop_residual; "
-                     f"the implicit master will iterate them)")
+                     f"auto or the implicit master solve them)")
+    lines += _energy_lines(s, o)
     if result.log_path:
         lines.append(f"log: {result.log_path}")
         data = read(result.log_path)

@@ -112,32 +112,32 @@ def bind_slots(sp: ImpedanceSpec, slot: dict[str, int], in_pos: dict[str, int]) 
 
 
 class ImpedanceCoupling:
-    """The runtime side: G recorded at each point, the step's forces extrapolated from it."""
+    """The runtime side.  The step's force input is G extrapolated to mid-step less K·x_n + C·v_n,
+    G = F_ref + K·x + C·v with the coefficients of the point t_n (a contact that opens or closes
+    changes K: the history must not jump with it).  The input predictor already gives the
+    extrapolated F_ref (the force inputs hold F_ref at the points), so the step adds
+    K_n·(ext(x) − x_n) + C_n·(ext(v) − v_n), the motions kept in a ring of their last three values."""
 
     def __init__(self, p: ImpedancePlan, buf: np.ndarray, xin: np.ndarray, weights: np.ndarray):
         self.p, self.buf, self.xin = p, buf, xin
-        m = len(p.force_slots)
-        self.m = m
-        self.hist = np.zeros((3, m))
-        self.kx = np.zeros(m)
-        self.w = weights  # (3,) on G_n, G_{n-1}, G_{n-2} for mid-step
-
-    def _kx(self) -> np.ndarray:
-        p, buf = self.p, self.buf
-        return np.bincount(p.g_row, buf[p.g_coef] * buf[p.g_motion], minlength=self.m)
+        self.m, nt = len(p.force_slots), len(p.g_coef)
+        self.hist = np.zeros((3, nt))
+        self.flat = self.hist.reshape(-1)
+        w = np.array([weights[0] - 1.0, weights[1], weights[2]])
+        # rotated so that row r of the ring holds the motions at t_n when n % 3 == r
+        self.rot = [np.concatenate([np.full(nt, w[(r - j) % 3]) for j in range(3)]) for r in range(3)]
+        self.nt = nt
 
     def start(self) -> None:
-        """At the start time: every history row holds G_0."""
-        self.kx = self._kx()
-        self.hist[:] = self.buf[self.p.force_slots] + self.kx
+        """At the start time: every history row holds the motions at t_0."""
+        self.hist[:] = self.buf[self.p.g_motion]
 
     def record(self, n: int) -> None:
         """After the evaluation at point n."""
-        self.kx = self._kx()
-        self.hist[n % 3] = self.buf[self.p.force_slots] + self.kx
+        self.hist[n % 3] = self.buf[self.p.g_motion]
 
     def step_inputs(self, n: int) -> None:
-        """The force inputs of the step from point n: G extrapolated to mid-step, own motion at t_n out."""
-        h, w = self.hist, self.w
-        g = w[0] * h[n % 3] + w[1] * h[(n - 1) % 3] + w[2] * h[(n - 2) % 3]
-        self.xin[self.p.force_pos] = g - self.kx
+        """Add to the extrapolated force inputs of the step from point n the motion terms."""
+        dm = (self.rot[n % 3] * self.flat).reshape(3, self.nt).sum(axis=0)  # ext(motion) − motion_n
+        p = self.p
+        self.xin[p.force_pos] += np.bincount(p.g_row, self.buf[p.g_coef] * dm, minlength=self.m)

@@ -33,10 +33,15 @@ from typing import NamedTuple
 import numpy as np
 
 from cosim.coupling import plan as _plan
+from cosim.coupling.energy import EnergyMonitor
 from cosim.coupling.impedance import ImpedanceCoupling
 from cosim.errors import CosimError, SimulationStopped
 
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
+
+
+class CouplingEnergyWarning(UserWarning):
+    """A connection's coupling is creating (or destroying) more energy than the threshold allows."""
 theta = _plan.theta  # kept here for callers that import it from the master
 
 
@@ -51,6 +56,9 @@ class RunStats:
     max_loop_residual: float = 0.0
     initial_loop_iterations: int = 0
     iterations: int = 0  # implicit: coupling iterations over the run
+    energy: list = field(default_factory=list)  # per connection: coupling energy, crossed, ratio
+    energy_warnings: list = field(default_factory=list)  # (element, t [s], ratio) as they were flagged
+    loops_solved: bool = False  # inertance loops solved at every point (impedance coupling)
 
     @property
     def iterations_per_step(self) -> float:
@@ -235,18 +243,50 @@ class Master:
         stats.initial_loop_iterations = self._start_point(tr_at[0] if len(self.track_pos) else None)
         self.buf[self.table.iterations] = 1.0
         tears = _Tears(self, solve=self.orch.impedance) if self.schedule.torn else None
+        stats.loops_solved = tears is not None and tears.solver is not None
         inputs = _InputPredictor(self.buf, self.in_slots, extrapolation_weights(self.order, self.theta))
         imp = None
         if self.plan.impedance:
             imp = ImpedanceCoupling(self.plan.impedance, self.buf, self.xin,
                                     extrapolation_weights(self.order, np.array([0.5]))[:, 0])
             imp.start()
+        self.monitor = self._energy_monitor()
         log_idx = self._log_index()
         self._check_finite(t0)
         self._log_point(t0, log_idx)
         wall0 = _time.perf_counter()
-        max_res = self._loop(t0, h, n_steps, tr_at, tr_step, inputs, tears, imp, log_idx, progress)
+        try:
+            max_res = self._loop(t0, h, n_steps, tr_at, tr_step, inputs, tears, imp, log_idx, progress)
+        except SimulationStopped as e:
+            e.energy_warnings = list(self.monitor.flagged) if self.monitor is not None else []
+            raise
+        finally:
+            if self.monitor is not None:
+                stats.energy, stats.energy_warnings = self.monitor.summary(), self.monitor.flagged
         return self._finish(stats, wall0, n_steps, h, max_res)
+
+    def _energy_monitor(self) -> "EnergyMonitor | None":
+        sp = self.plan.energy
+        if sp is None or not sp.targets:
+            return None
+        set_first = self.orch.gauss_seidel or self.order > 0 or bool(self.plan.impedance)
+        in_pos = {}
+        if set_first:
+            for s in self.plan.steps:
+                for k, n in enumerate(s.inputs[:s.changing - s.start]):
+                    in_pos[f"{s.instance}.{n}"] = s.start + k
+        mon = EnergyMonitor(sp, self.table.slot, in_pos, self.buf, self.xin, self.plan.impedance,
+                            self.table.energy0, self.orch.energy_warning, self.on_energy_warning)
+        mon.start(self.orch.step_size)
+        return mon
+
+    def on_energy_warning(self, element: str, t: float, ratio: float) -> None:
+        """Called once per element whose coupling starts creating energy (default: a warning)."""
+        import warnings
+
+        warnings.warn(f"the coupling of {element} is creating energy: {100 * ratio:.3g} % of the energy that "
+                      f"crossed it by t = {t:.6g} s, and growing (threshold {100 * self.orch.energy_warning:g} %); "
+                      f"a smaller step_size or the implicit master will help", CouplingEnergyWarning, stacklevel=2)
 
     def _loop(self, t0, h, n_steps, tr_at, tr_step, inputs: "_InputPredictor", tears: "_Tears | None",
               imp: ImpedanceCoupling | None, log_idx, progress) -> float:
@@ -262,6 +302,7 @@ class Master:
             inputs.wrot, inputs.tmp
         dot, multiply, add_reduce = np.dot, np.multiply, np.add.reduce
         evaluate, point_done, failed = self._evaluate, self._point_done, self._fmu_failed
+        mon = self.monitor
         u0, max_res = rows[0], 0.0
         for n in range(n_steps):
             t = t0 + n * h
@@ -281,6 +322,8 @@ class Master:
                     xin[:] = u0
                 if imp is not None:
                     imp.step_inputs(n)
+            if mon is not None:
+                mon.before_step()
             for comp, f_set, f_step, sb, f_end, f_mid, prelim, f_get in steps:
                 if f_end is not None:
                     xin[f_end[0]] = buf[f_end[1]]
@@ -305,6 +348,10 @@ class Master:
                     max_res = res
             if imp is not None:
                 imp.record(n + 1)
+            if mon is not None:
+                mon.after_point(h)
+                if n % 10 == 9:
+                    mon.check(t)
             point_done(n, t, log_idx, progress)
         return max_res
 
@@ -321,7 +368,7 @@ class Master:
 
     def _log_point(self, t: float, log_idx) -> None:
         if self.logger is not None:
-            self.logger.write(t, self.buf[:self.table.n_signals + 2] if log_idx is None else self.buf[log_idx])
+            self.logger.write(t, self.buf[:self.table.external0] if log_idx is None else self.buf[log_idx])
 
     @staticmethod
     def _finish(stats: RunStats, wall0: float, n_steps: int, h: float, max_res: float) -> RunStats:
@@ -372,11 +419,11 @@ class Master:
     # -- logging and checks ------------------------------------------------------------
     def _log_index(self):
         """Buffer indices of the logged signals, or None when everything is logged."""
-        names = self.plan.logged
-        if len(names) == self.table.n_signals + 2:
+        names, table = self.plan.logged, self.table
+        if len(names) == table.external0:
             return None
-        slot = self.table.slot
-        return np.array([slot[n] for n in names[:-2]] + [self.table.residual, self.table.iterations], dtype=int)
+        nm = len(table.master)
+        return np.array([table.slot[n] for n in names[:-nm]] + list(range(table.n_signals, table.external0)), dtype=int)
 
     def logged_names(self) -> list[str]:
         return list(self.plan.logged)

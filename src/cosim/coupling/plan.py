@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.coupling import graph as _graph
+from cosim.coupling import energy as _energy
 from cosim.coupling import impedance as _imp
 from cosim.errors import CosimError
 
@@ -58,9 +59,15 @@ class SignalTable:
     external0: int  # first external (track, source) input value
     tear0: int  # first torn-input value
     size: int
+    master: list[str] = field(default_factory=lambda: list(MASTER_SIGNALS))  # in [n_signals, external0)
 
     def name_of(self, index: int) -> str:
         return next(n for n, s in self.slot.items() if s == index)
+
+    @property
+    def energy0(self) -> int:
+        """First coupling-energy signal (after loop_residual and iterations)."""
+        return self.n_signals + len(MASTER_SIGNALS)
 
 
 @dataclass
@@ -142,6 +149,7 @@ class Plan:
     start_values: dict[int, float]  # input slot → value before the first evaluation
     logged: list[str] = field(default_factory=list)
     impedance: "_imp.ImpedancePlan | None" = None  # impedance coupling, when on
+    energy: "_energy.EnergySpec | None" = None  # the coupling energy monitor's connections
 
 
 # -- building ------------------------------------------------------------------------------
@@ -184,7 +192,8 @@ def _interface(orch, logging: bool = True) -> _Interface:
     return _Interface(inputs, outputs, depends, {c.target: c.sources for c in conns}, conns)
 
 
-def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: int) -> SignalTable:
+def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: int,
+           master: list[str]) -> SignalTable:
     """Slots: per instance outputs in reading order, driven inputs in setting order, the rest."""
     names = list(orch.instances)
     out_order = {i: [] for i in names}
@@ -201,9 +210,9 @@ def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: 
             slot[f"{i}.{n}"] = off
             off += 1
         regions[i] = Region(start, start + n_out, start + n_out + n_in, off)
-    n = off
-    return SignalTable(slot, regions, variables, n, n, n + 1, n + 2, n + 2 + n_external,
-                       n + 2 + n_external + len(sched.torn))
+    n, nm = off, len(master)
+    return SignalTable(slot, regions, variables, n, n, n + 1, n + nm, n + nm + n_external,
+                       n + nm + n_external + len(sched.torn), list(master))
 
 
 def _start_values(orch, table: SignalTable) -> dict[int, float]:
@@ -347,7 +356,9 @@ def build(orch, external_targets: list[str] = (), logging: bool = True) -> Plan:
         sched.gs_order = list(orch.order)
     external = set(external_targets)
     driven = lambda full: full in iface.sources or full in external or full in sched.torn  # noqa: E731
-    table = _table(orch, sched, iface, driven, len(external_targets))
+    energy = _energy.spec(orch, iface.connections) if orch.algorithm != "implicit" and orch.energy_monitor \
+        else _energy.EnergySpec()
+    table = _table(orch, sched, iface, driven, len(external_targets), list(MASTER_SIGNALS) + energy.names)
     slot = table.slot
     src = {slot[c.target]: slot[c.sources[0]] for c in iface.connections}
     sums = [(slot[c.target], slot[s]) for c in iface.connections for s in c.sources[1:]]
@@ -369,7 +380,7 @@ def build(orch, external_targets: list[str] = (), logging: bool = True) -> Plan:
                 np.array([slot[f] for f in in_full], int), theta_of, held,
                 np.array([in_pos[t] for t in external_targets], int),
                 [[slot[s] for s in iface.sources[t]] for t in sched.torn], _start_values(orch, table),
-                _logged(orch, table), impedance)
+                _logged(orch, table), impedance, energy)
 
 
 def _step_ops(table: SignalTable, names, held: set[str]) -> tuple[dict[str, StepOp], list[str]]:
@@ -389,4 +400,4 @@ def _step_ops(table: SignalTable, names, held: set[str]) -> tuple[dict[str, Step
 
 def _logged(orch, table: SignalTable) -> list[str]:
     out = [f"{i}.{n}" for i in orch.instances for n in table.variables[i] if orch.logged(f"{i}.{n}")]
-    return out + list(MASTER_SIGNALS)
+    return out + table.master

@@ -20,11 +20,13 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import tempfile
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cosim.coupling.master import CouplingEnergyWarning
 from cosim.errors import CosimError, SimulationStopped
 
 SAMPLE_TIME = 0.005  # [s] the trials' logs are decimated to about this (200 Hz)
@@ -36,6 +38,7 @@ class Trial:
     sigma: float  # decay rate [1/s], > 0 grows
     frequency: float  # dominant frequency [Hz]
     amplitude: float  # peak |signal| in the fitted window
+    numerical: str | None = None  # why the trial is a numerical failure, not hunting (None: physical)
 
 
 @dataclass
@@ -44,7 +47,7 @@ class CriticalSpeed:
     signals: list
     disturbance: str
     v_cr: float | None  # [m/s]; None when not bracketed
-    status: str  # "found" | "stable" (above the range) | "unstable" (below the range)
+    status: str  # "found" | "stable" (above the range) | "unstable" (below the range) | "failed" (numerically)
     sigma_below: float | None = None  # decay rate at the bracket's lower end [1/s]
     sigma_above: float | None = None
     bracket: tuple | None = None  # (V_lo, V_hi) [m/s]
@@ -93,11 +96,15 @@ def _trial(job) -> dict:
         orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size)))
         with tempfile.TemporaryDirectory(prefix="cosim_vcr_") as tmp:
             out = Path(tmp) / "trial.mcap"
-            try:
-                simulate(orch, output=out)
-            except SimulationStopped:  # a run-away (NaN/Inf) is growth: read what was logged
-                if not out.exists():
-                    raise
+            stopped = False
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", CouplingEnergyWarning)  # judged below, per trial
+                try:
+                    flagged = simulate(orch, output=out).stats.energy_warnings
+                except SimulationStopped as e:  # a run-away (NaN/Inf): read what was logged
+                    if not out.exists():
+                        raise
+                    stopped, flagged = True, getattr(e, "energy_warnings", [])
             data = read(out, signals=list(signals))
             Y = np.column_stack([data[s] for s in signals])
             ok = np.all(np.isfinite(Y), axis=1)
@@ -105,9 +112,20 @@ def _trial(job) -> dict:
             if not ok.all():
                 sigma = max(sigma, 1.0)
             amp = float(np.max(np.abs(Y[ok]))) if ok.any() else float("inf")
-        return {"speed": speed, "sigma": sigma, "frequency": freq, "amplitude": amp}
+        return {"speed": speed, "sigma": sigma, "frequency": freq, "amplitude": amp,
+                "numerical": _numerical(flagged, stopped, sigma, freq)}
     except CosimError as e:
         return {"speed": speed, "error": str(e)}
+
+
+def _numerical(flagged, stopped: bool, sigma: float, freq: float) -> str | None:
+    """Why a trial's growth is numerical, not hunting; None when it is physical."""
+    if flagged:
+        name, t, _ = flagged[0]
+        return f"the energy monitor flagged the coupling of {name} at t = {t:.4g} s"
+    if sigma > 0.0 and freq == 0.0:
+        return "it " + ("ran away" if stopped else "grew") + " without oscillating"
+    return None
 
 
 def _pool(workers: int):
@@ -168,8 +186,11 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
 
     try:
         grid = np.linspace(v_min, v_max, max(points, 2))
-        first = run(grid)
         res = CriticalSpeed(str(path), list(signals), disturbance, None, "stable", trials=trials)
+        first = [tr for tr in run(grid) if tr.numerical is None]
+        if not first:
+            res.status = "failed"
+            return res
         if first[0].sigma >= 0.0:
             res.status, res.sigma_above = "unstable", first[0].sigma
             return res
@@ -181,21 +202,7 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
         if lo is None:
             res.sigma_below = first[-1].sigma
             return res
-        for _ in range(max_rounds):
-            if (hi.speed - lo.speed) <= tolerance * lo.speed:
-                break
-            v_star = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
-            width = hi.speed - lo.speed
-            v_star = min(max(v_star, lo.speed + 0.02 * width), hi.speed - 0.02 * width)
-            d = 0.5 * tolerance * v_star
-            speeds = [v_star - d, v_star + d] if workers >= 2 else [v_star]
-            speeds += list(np.linspace(lo.speed, hi.speed, workers + 1)[1:-1])[: max(0, workers - 2)]
-            for tr in sorted(run(speeds), key=lambda x: x.speed):
-                if lo.speed < tr.speed < hi.speed:
-                    if tr.sigma < 0.0:
-                        lo = tr if tr.speed > lo.speed else lo
-                    elif tr.speed < hi.speed:
-                        hi = tr
+        lo, hi = _narrow(run, lo, hi, tolerance, workers, max_rounds)
         v_cr = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
         res.v_cr, res.status = float(v_cr), "found"
         res.sigma_below, res.sigma_above, res.bracket = lo.sigma, hi.sigma, (lo.speed, hi.speed)
@@ -206,11 +213,34 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
             pool.join()
 
 
+def _narrow(run, lo: Trial, hi: Trial, tolerance: float, workers: int, max_rounds: int) -> tuple[Trial, Trial]:
+    """Regula falsi on σ(V) between lo (σ < 0) and hi (σ >= 0), several speeds a round."""
+    for _ in range(max_rounds):
+        if (hi.speed - lo.speed) <= tolerance * lo.speed:
+            break
+        v_star = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
+        width = hi.speed - lo.speed
+        v_star = min(max(v_star, lo.speed + 0.02 * width), hi.speed - 0.02 * width)
+        d = 0.5 * tolerance * v_star
+        speeds = [v_star - d, v_star + d] if workers >= 2 else [v_star]
+        speeds += list(np.linspace(lo.speed, hi.speed, workers + 1)[1:-1])[: max(0, workers - 2)]
+        valid = [tr for tr in run(speeds) if tr.numerical is None]
+        if not valid:
+            break  # every trial of the round failed numerically: keep the bracket found so far
+        for tr in sorted(valid, key=lambda x: x.speed):
+            if lo.speed < tr.speed < hi.speed:
+                if tr.sigma < 0.0:
+                    lo = tr if tr.speed > lo.speed else lo
+                elif tr.speed < hi.speed:
+                    hi = tr
+    return lo, hi
+
+
 def format_result(r: CriticalSpeed) -> str:
     lines = [f"{r.orchestration}: disturbance {r.disturbance}, watching {', '.join(r.signals)}"]
     for tr in sorted(r.trials, key=lambda x: x.speed):
         lines.append(f"  V {tr.speed:9.3f} m/s ({tr.speed * 3.6:8.2f} km/h)  decay rate {tr.sigma:+9.4f} 1/s  "
-                     f"{tr.frequency:6.3f} Hz")
+                     f"{tr.frequency:6.3f} Hz" + (f"  numerical failure: {tr.numerical}" if tr.numerical else ""))
     if r.status == "found":
         lines.append(f"critical speed {r.v_cr:.3f} m/s = {r.v_cr * 3.6:.2f} km/h "
                      f"(bracket {r.bracket[0]:.3f}–{r.bracket[1]:.3f} m/s, decay rate {r.sigma_below:+.4f} → "
@@ -218,8 +248,14 @@ def format_result(r: CriticalSpeed) -> str:
     elif r.status == "stable":
         lines.append(f"stable over the whole range (decay rate {r.sigma_below:+.4f} 1/s at the top): "
                      f"V_cr is above it")
-    else:
+    elif r.status == "unstable":
         lines.append(f"unstable already at the lowest speed (decay rate {r.sigma_above:+.4f} 1/s)")
+    else:
+        lines.append("every trial failed numerically: no critical speed (try a smaller step_size)")
+    failed = [tr for tr in r.trials if tr.numerical]
+    if failed:
+        lines.append(f"numerical failures (not hunting) at {', '.join(f'{tr.speed:.3f}' for tr in failed)} m/s: "
+                     f"left out of the bracket")
     return "\n".join(lines)
 
 
