@@ -180,17 +180,16 @@ class CosimMechatronic(PortSlave):
             unit = net.series((np.array([self.b_ser, self.c_ser]), np.array([1.0])), unit)
         return net.parallel(y, unit)
 
-    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+    def impedance(self) -> np.ndarray:
+        """(K, C, B) at either terminal [N/m, N·s/m, kg]."""
         p = self.p
         if self.nl:
             on = abs(self.delta() - self.y) > p["epsilon"]
-            k, c, b = p["k"] + on * p["k_s"], self.c_par + on * p["c_s"], self.b_par
-        else:
-            if self._imp_h != self.h:
-                r = self._real
-                self._imp, self._imp_h = imp.step_impedance(r.d, r.A, r.B, r.C, self.h), self.h
-            k, c, b = self._imp
-        return float({"K": k, "C": c, "B": b}[kind])
+            return np.array([p["k"] + on * p["k_s"], self.c_par + on * p["c_s"], self.b_par], dtype=float)
+        if self._imp_h != self.h:
+            r = self._real
+            self._imp, self._imp_h = np.array(imp.step_impedance(r.d, r.A, r.B, r.C, self.h)), self.h
+        return self._imp
 
     def _requested(self) -> int:
         if self.schedule:

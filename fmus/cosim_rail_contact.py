@@ -91,7 +91,7 @@ class CosimRailContact(PortSlave):
             unit = {"gauge": "m", "curvature": "1/m"}.get(name, "m/s" if name.endswith(".v") else "m")
             self.input(name, 0.0, "track irregularity / geometry at this wheelset", unit)
         self._cache = None
-        self._imp = self._imp_key = self._imp_last = None
+        self._imp = self._imp_key = self._imp_last = self._imp_vec = None
         outs = {
             "wheelset.y.F": ("Fy", "lateral force on the wheelset", "N"),
             "wheelset.z.F": ("Fz", "vertical force on the wheelset (about static)", "N"),
@@ -117,8 +117,8 @@ class CosimRailContact(PortSlave):
         for name, (key, text, unit) in outs.items():
             self.output(name, lambda key=key: self.values()[key], INPUTS, text, unit)
         pairs = [("y", "yaw"), ("yaw", "y"), ("z", "roll"), ("roll", "z")]  # the couplings creep and wheels make
-        self.impedance_outputs("wheelset", AXES, lambda q, a, b: self.impedance_table().get((q, a, b), 0.0),
-                               INPUTS, pairs, kinds="KC")
+        self._imp_entries = self.impedance_entries(AXES, pairs, "KC")
+        self.impedance_outputs("wheelset", AXES, self.impedance_vector, INPUTS, pairs, kinds="KC")
         self.initialise()
 
     def initialise(self):
@@ -134,6 +134,13 @@ class CosimRailContact(PortSlave):
         super().set_real(vrs, values)
         self._cache = None
         self._imp = None
+
+    def impedance_vector(self) -> np.ndarray:
+        """The impedance outputs' values, in their order."""
+        if self._imp_vec is None or self._imp_vec[0] is not self.impedance_table():
+            table = self.impedance_table()
+            self._imp_vec = (table, np.array([table.get(e, 0.0) for e in self._imp_entries]))
+        return self._imp_vec[1]
 
     def impedance_table(self) -> dict:
         """{(kind, force axis, motion axis): value}: K = −∂F/∂x, C = −∂F/∂v at the current inputs

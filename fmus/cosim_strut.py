@@ -25,6 +25,8 @@ the step that matches δ and δ' at both ends, between the value at the previous
 this step (the master sets kinematic inputs at the step's end when it
 extrapolates).
 """
+import numpy as np
+
 from cosim_kernel import network as net
 from cosim_kernel.slave import PortSlave
 
@@ -86,11 +88,10 @@ class CosimStrut(PortSlave):
         vt, vb = self.u["top.z.v"], self.u["bottom.z.v"]
         return float(self.p["c_max"]) if vt * (vt - vb) > 0.0 else float(self.p["c_min"])
 
-    def impedance(self, kind: str, ax: str, ax2: str) -> float:
+    def impedance(self) -> np.ndarray:
+        """(K, C, B) at either terminal [N/m, N·s/m, kg]."""
         k, c, b = self.net.impedance()
-        if kind == "C" and self.skyhook:
-            return c + self.damping()
-        return {"K": k, "C": c, "B": b}[kind]
+        return np.array([k, c + self.damping() if self.skyhook else c, b])
 
     def force(self) -> float:
         u = self.u

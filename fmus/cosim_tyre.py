@@ -12,6 +12,8 @@ Impedance at the wheel: ``top.z.K`` = k and ``top.z.C`` = c; with ``liftoff``, o
 while the tyre carries at least 10 % of F_static (near lift-off the tyre may leave the
 road within the step, so its spring stays explicit).
 """
+import numpy as np
+
 from cosim_kernel.slave import PortSlave
 
 INPUTS = ("top.z.x", "top.z.v", "road.z.x", "road.z.v")
@@ -37,10 +39,12 @@ class CosimTyre(PortSlave):
         self.output("contact", lambda: 1.0 if self.in_contact() else 0.0, INPUTS, "1 while in contact")
         self.impedance_outputs("top", ("z",), self.impedance, INPUTS, kinds="KC")
 
-    def impedance(self, kind: str, ax: str, ax2: str) -> float:
-        if kind == "B" or (self.p["liftoff"] and not self.p["F_static"] + self._linear() > FIRM * self.p["F_static"]):
-            return 0.0  # near lift-off the tyre may leave the road within the step: its spring stays explicit
-        return float(self.p["k"] if kind == "K" else self.p["c"])
+    def impedance(self) -> np.ndarray:
+        """(K, C) at the wheel; near lift-off the tyre may leave the road within the step: its spring
+        stays explicit."""
+        if self.p["liftoff"] and not self.p["F_static"] + self._linear() > FIRM * self.p["F_static"]:
+            return np.zeros(2)
+        return np.array([float(self.p["k"]), float(self.p["c"])])
 
     def compression(self) -> float:
         return self.u["road.z.x"] - self.u["top.z.x"]

@@ -138,6 +138,11 @@ def liftoff(ms, mu, k, c, kt, F_static, z_road, t):
     return acc, sol.y[0] - sol.y[1]
 
 
+def one_wheel_train_matrix(q1: dict, q2: dict, **masses) -> np.ndarray:
+    """State matrix of the one-wheel train (free response), for its eigenvalues."""
+    return one_wheel_train(q1, q2, None, **masses)
+
+
 def one_wheel_train(q1: dict, q2: dict, t, z_rail=0.001, f_body=0.0, ms=3500.0, mb=250.0, mw=350.0,
                     kw=8e9, cw=6.7e5):
     """000 paper one-wheel train (body, bogie, wheel, rail contact) from step inputs at t = 0.
@@ -186,6 +191,8 @@ def one_wheel_train(q1: dict, q2: dict, t, z_rail=0.001, f_body=0.0, ms=3500.0, 
         e[j] = 1.0
         A[:n, j] = rhs(e) - base
     A[:n, n] = base
+    if t is None:
+        return A[:n, :n]
     Phi = expm(A * (t[1] - t[0]))
     X = np.empty((len(t), n + 1))
     X[0] = np.concatenate([np.zeros(n), [1.0]])

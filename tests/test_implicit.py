@@ -20,19 +20,32 @@ def strut_params(name, inst):
     return {"network": p["network"], "k": p["k"], "c": p["c"], "b": p.get("b", 0.0)}
 
 
-def test_explicit_jacobi_diverges_on_A2(tmp_path, built_fmus):
+def test_explicit_jacobi_diverges_on_A2_and_the_energy_monitor_names_it_first(tmp_path, built_fmus):
+    """Plain Jacobi (no impedance coupling) on b/m_bogie = 26 at the 000 paper's step: the coupling
+    energy monitor names the inerter strut q1 in a warning line while the values are still finite,
+    then the run stops on the run-away."""
     out = tmp_path / "j.mcap"
-    r = cosim_cli("run", ORCH / "one_wheel_train_A2.json", "--algorithm", "jacobi", "-o", out)
+    r = cosim_cli("run", ORCH / "one_wheel_train_A2.json", "--algorithm", "jacobi", "--step-size", "1e-4",
+                  "-o", out)
     assert r.returncode == 3, r.stderr
-    line = r.stderr.strip()
-    assert len(line.splitlines()) == 1 and "became" in line and ("first non-finite" in line or "first diverging" in line)
+    lines = r.stderr.strip().splitlines()
+    line = lines[-1]
+    assert "became" in line and ("first non-finite" in line or "first diverging" in line)
+    warned = [x for x in lines[:-1] if x.startswith("cosim: warning: the coupling of q1 ")]
+    assert warned and len(warned) == len(lines) - 1
+    t_warn = float(warned[0].split("by t = ")[1].split(" s")[0])
+    t_stop = float(line.split("at t = ")[1].split(" s")[0])
+    assert t_warn < t_stop
     log = read(out)
     assert log.complete and log.time[-1] < 0.5  # stopped early, log readable up to there
+    assert np.all(np.isfinite(log["body.top.z.x"][log.time <= t_warn]))
+    assert "% of the energy that crossed it" in warned[0]
 
 
 @pytest.mark.parametrize("name", ["A2", "B3"])
 def test_implicit_runs_high_inertance_designs_like_the_monolithic_model(name, tmp_path, built_fmus):
-    res = simulate(ORCH / f"one_wheel_train_{name}.json", output=tmp_path / f"{name}.mcap", stop_time=2.0)
+    res = simulate(ORCH / f"one_wheel_train_{name}.json", output=tmp_path / f"{name}.mcap", stop_time=2.0,
+                   algorithm="implicit", step_size=1e-4)
     log = read(res.log_path)
     z_ref, _ = reference.one_wheel_train(strut_params(name, "q1"), strut_params(name, "q2"), log.time)
     z = log["body.top.z.x"]
@@ -43,7 +56,7 @@ def test_implicit_runs_high_inertance_designs_like_the_monolithic_model(name, tm
 
 def test_force_step_source_is_selectable(tmp_path, built_fmus):
     res = simulate(ORCH / "one_wheel_train_B3.json", output=tmp_path / "f.mcap", stop_time=1.0,
-                   sources=["rail_step=0", "force_step=1"])
+                   sources=["rail_step=0", "force_step=1"], algorithm="implicit")
     log = read(res.log_path)
     z_ref, _ = reference.one_wheel_train(strut_params("B3", "q1"), strut_params("B3", "q2"), log.time,
                                          z_rail=0.0, f_body=1.0)

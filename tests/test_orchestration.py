@@ -36,8 +36,10 @@ def test_sum_connection_adds_outputs(tmp_path, built_fmus):
     for strut in ("strut", "strut2"):
         conns += [{"from": f"body.bottom.z.{q}", "to": f"{strut}.top.z.{q}"} for q in "xva"]
         conns += [{"from": f"wheel.top.z.{q}", "to": f"{strut}.bottom.z.{q}"} for q in "xva"]
-    conns += [{"from": ["strut.top.z.F", "strut2.top.z.F"], "to": "body.bottom.z.F"},
-              {"from": ["strut.bottom.z.F", "strut2.bottom.z.F"], "to": "wheel.top.z.F"}]
+    # forces sum into the bodies, and so (for impedance coupling, the default) do their K, C, B
+    for q in "FKCB":
+        conns += [{"from": [f"strut.top.z.{q}", f"strut2.top.z.{q}"], "to": f"body.bottom.z.{q}"},
+                  {"from": [f"strut.bottom.z.{q}", f"strut2.bottom.z.{q}"], "to": f"wheel.top.z.{q}"}]
     raw["connections"] = conns
     p = tmp_path / "two.json"
     p.write_text(json.dumps(raw))

@@ -17,7 +17,7 @@ def quarter_car(monkeypatch):
         raise AssertionError("building a plan must not instantiate an FMU")
 
     monkeypatch.setattr(instance.FmuInstance, "instantiate", refuse)
-    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json")
+    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json", algorithm="gauss-seidel")
     return orch, _plan.build(orch, TRACK)
 
 
@@ -43,7 +43,11 @@ def test_signal_table_holds_every_connectable_variable_once(quarter_car):
     assert table.variables["body"][reg["body"].undriven - reg["body"].start:] == [
         "top.z.F", "F_ext"] + [f"{p}.z.{q}" for p in ("top", "bottom") for q in "KCB"]
     assert (table.residual, table.iterations) == (table.n_signals, table.n_signals + 1)
-    assert table.external0 == table.n_signals + 2 and table.tear0 == table.external0 + len(TRACK)
+    # the master's own signals: loop residual, iterations, then each force connection's coupling energy
+    assert table.master == ["master.loop_residual", "master.iterations"] + [
+        f"master.coupling_energy.{c}" for c in ("body.bottom.z", "wheel.top.z", "wheel.bottom.z")]
+    assert table.external0 == table.n_signals + len(table.master)
+    assert table.tear0 == table.external0 + len(TRACK)
     assert table.size == table.tear0 + len(plan.schedule.torn)
 
 

@@ -74,7 +74,9 @@ def test_round_trip_keeps_the_results(tmp_path, built_fmus):
     for n in a.signals:
         np.testing.assert_array_equal(a[n], b[n], err_msg=n)
     orch = ssp.load(path)
-    assert orch.step_size == 1e-3 and orch.algorithm == "gauss-seidel" and orch.extrapolation == 2
+    assert orch.step_size == 1e-3 and orch.algorithm == "auto" and orch.extrapolation == 2
+    # impedance connections travel in the cosim annotation, so the round trip keeps them
+    assert {c.target for c in orch.connections} >= {"body.bottom.z.K", "wheel.top.z.B"}
     assert orch.parameters("strut")["b"] == 6.0 and orch.track["speed"] == 20.0
 
 

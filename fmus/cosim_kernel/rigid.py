@@ -92,18 +92,19 @@ class RigidBodySlave(PortSlave):
                 self._force_names.append(f"{port}.{ax}.F")
         self._impedance_inputs()
         deps = tuple(self._force_names) + tuple(self._inertance_names)
+        coords = (lambda: self.q, lambda: self.qd, self.qdd)
+        motion = (lambda: self.port_motion(0), lambda: self.port_motion(1), lambda: self.port_motion(2))
         for k, dof in enumerate(self.DOF):
             unit = "rad" if ANGLE[dof] else "m"
-            self.output(f"cog.{dof}.x", lambda k=k: self.q[k], (), f"{dof}", unit)
-            self.output(f"cog.{dof}.v", lambda k=k: self.qd[k], (), f"{dof} rate", unit + "/s")
-            self.output(f"cog.{dof}.a", lambda k=k: self.qdd()[k], deps, f"{dof} acceleration", unit + "/s2")
+            self.array_output(f"cog.{dof}.x", coords[0], k, (), f"{dof}", unit)
+            self.array_output(f"cog.{dof}.v", coords[1], k, (), f"{dof} rate", unit + "/s")
+            self.array_output(f"cog.{dof}.a", coords[2], k, deps, f"{dof} acceleration", unit + "/s2")
         for k, (port, (expr, text)) in enumerate(self.PORTS.items()):
             for i, ax in enumerate(AXES):
                 r = 3 * k + i  # row of the stacked port Jacobian
-                self.output(f"{port}.{ax}.x", lambda r=r: self.port_motion(0)[r], (), f"{text}: {ax}", "m")
-                self.output(f"{port}.{ax}.v", lambda r=r: self.port_motion(1)[r], (), f"{text}: {ax} rate", "m/s")
-                self.output(f"{port}.{ax}.a", lambda r=r: self.port_motion(2)[r], deps,
-                            f"{text}: {ax} acceleration", "m/s2")
+                self.array_output(f"{port}.{ax}.x", motion[0], r, (), f"{text}: {ax}", "m")
+                self.array_output(f"{port}.{ax}.v", motion[1], r, (), f"{text}: {ax} rate", "m/s")
+                self.array_output(f"{port}.{ax}.a", motion[2], r, deps, f"{text}: {ax} acceleration", "m/s2")
         self._port_forces = [f"{port}.{ax}.F" for port in self.PORTS for ax in AXES]
         self._cog_forces = [f"cog.{d}.F" for d in self.DOF]
         self.initialise()

@@ -41,6 +41,9 @@ class PortSlave(Fmi2Slave):
         self.units: dict[str, str] = {}  # written into modelDescription.xml by the build
         self.arrays: dict[str, np.ndarray] = {}  # inputs kept in numpy arrays (impedance), saved with the state
         self._array_inputs: dict[str, tuple] = {}  # input name -> (array, index)
+        self._array_outputs: dict[str, tuple] = {}  # output name -> (provider, index)
+        self._get_plans: dict[tuple, tuple] = {}
+        self._set_plans: dict[tuple, tuple] = {}
         self.time = 0.0
 
     # -- registration -------------------------------------------------------
@@ -87,16 +90,29 @@ class PortSlave(Fmi2Slave):
             self.array_input(name, arr, k, f"{what} of the attachments at {port} ({ax} on {ax2})", unit)
         return [(kind, ax, ax2) for _, kind, ax, ax2 in entries]
 
-    def impedance_outputs(self, terminal: str, axes, value, depends=(), pairs=(), kinds="KCB") -> None:
-        """Outputs of the element's impedance at ``terminal``: ``value(kind, axis, axis2)`` [SI]; the
-        diagonal ``kinds`` of every axis (an element without inertance leaves out B) and K, C of ``pairs``."""
-        for name, kind, ax, ax2 in imp.names(terminal, axes, pairs):
-            if ax == ax2 and kind not in kinds:
-                continue
+    @staticmethod
+    def impedance_entries(axes, pairs=(), kinds="KCB") -> list[tuple[str, str, str]]:
+        """(kind, force axis, motion axis) of an element's impedance outputs at one terminal, in order."""
+        return [(kind, ax, ax2) for _, kind, ax, ax2 in imp.names("", axes, pairs)
+                if not (ax == ax2 and kind not in kinds)]
+
+    def impedance_outputs(self, terminal: str, axes, vector, depends=(), pairs=(), kinds="KCB") -> None:
+        """Outputs of the element's impedance at ``terminal``, the entries of ``impedance_entries(axes,
+        pairs, kinds)`` [SI]: ``vector()`` returns them as one array (the element keeps it current)."""
+        for k, (kind, ax, ax2) in enumerate(self.impedance_entries(axes, pairs, kinds)):
+            name = f"{terminal}.{ax}.{kind}" + (f"_{ax2}" if ax2 != ax else "")
             unit = imp.UNITS[kind] if ax == ax2 and ax in ("x", "y", "z") else None
             what = {"K": "stiffness", "C": "damping", "B": "inertance"}[kind]
-            self.output(name, lambda q=kind, a=ax, b=ax2: value(q, a, b), depends,
-                        f"{what} seen by the body at {terminal} ({ax} force on {ax2} motion)", unit)
+            self.array_output(name, vector, k, depends,
+                              f"{what} seen by the body at {terminal} ({ax} force on {ax2} motion)", unit)
+
+    def array_output(self, name: str, provider, index: int, depends=(), description: str = "",
+                     unit: str | None = None):
+        """A real output ``provider()[index]``: the outputs of one provider that one fmi2GetReal asks
+        for are read as one numpy gather (``provider`` returns a float64 array; the same object for
+        every output of the array)."""
+        self._array_outputs[name] = (provider, index)
+        self.output(name, lambda: provider()[index], depends, description, unit)
 
     def output(self, name: str, getter, depends=(), description: str = "", unit: str | None = None,
                discrete: bool = False):
@@ -122,23 +138,74 @@ class PortSlave(Fmi2Slave):
         self._rget, self._rput = get, put
         return get, put
 
-    def get_real(self, vrs):
+    def _get_plan(self, vrs: tuple) -> tuple:
+        """How to answer one fmi2GetReal: the scalar getters, and per array provider its positions."""
         get = getattr(self, "_rget", None) or self._real_tables()[0]
-        try:
-            return [float(get[vr]()) for vr in vrs]
-        except KeyError as e:
-            raise TypeError(f"Variable with valueReference={e.args[0]} is not of type Real!") from None
+        names = {vr: v.name for vr, v in self.vars.items()}
+        scalar_pos, scalar, groups = [], [], {}
+        for k, vr in enumerate(vrs):
+            if vr not in get:
+                raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+            arr = self._array_outputs.get(names[vr])
+            if arr is None:
+                scalar_pos.append(k)
+                scalar.append(get[vr])
+            else:
+                pos, idx = groups.setdefault(id(arr[0]), (arr[0], [], []))[1:]
+                pos.append(k)
+                idx.append(arr[1])
+        if not groups:
+            return scalar, None
+        return (np.array(scalar_pos, int), scalar,
+                [(prov, np.array(pos, int), np.array(idx, int)) for prov, pos, idx in groups.values()], len(vrs))
 
-    def set_real(self, vrs, values):
+    def get_real(self, vrs):
+        key = tuple(vrs)
+        plan = self._get_plans.get(key)
+        if plan is None:
+            plan = self._get_plans[key] = self._get_plan(key)
+        if plan[1] is None:  # scalar getters only
+            return [float(g()) for g in plan[0]]
+        scalar_pos, scalar, groups, n = plan
+        out = np.empty(n)
+        if scalar:
+            out[scalar_pos] = [g() for g in scalar]
+        for provider, pos, idx in groups:
+            out[pos] = provider()[idx]
+        return out.tolist()
+
+    def _set_plan(self, vrs: tuple) -> tuple:
+        """How to apply one fmi2SetReal: dict entries, numpy-array groups, setter functions."""
         put = getattr(self, "_rput", None) or self._real_tables()[1]
-        for vr, value in zip(vrs, values):
+        entries, groups, setters = [], {}, []
+        for k, vr in enumerate(vrs):
             target = put.get(vr)
             if target is None:
                 raise TypeError(f"Variable with valueReference={vr} is not a settable Real!")
-            if type(target) is tuple:
-                target[0][target[1]] = value
+            if type(target) is not tuple:
+                setters.append((target, k))
+            elif isinstance(target[0], np.ndarray):
+                pos, idx = groups.setdefault(id(target[0]), (target[0], [], []))[1:]
+                pos.append(k)
+                idx.append(target[1])
             else:
-                target(value)
+                entries.append((target[0], target[1], k))
+        return entries, [(a, np.array(pos, int), np.array(idx, int)) for a, pos, idx in groups.values()], setters
+
+    def set_real(self, vrs, values):
+        key = tuple(vrs)
+        plan = self._set_plans.get(key)
+        if plan is None:
+            plan = self._set_plans[key] = self._set_plan(key)
+        entries, groups, setters = plan
+        for d, name, k in entries:
+            d[name] = values[k]
+        if groups:
+            vals = np.asarray(values, dtype=float)
+            for arr, pos, idx in groups:
+                arr[idx] = vals[pos]
+        for f, k in setters:
+            f(values[k])
 
     # -- lifecycle -----------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):

@@ -14,6 +14,8 @@ as ``strut``, a third of the co-simulation traffic.  Impedance outputs
 ``<t>.<axis>.K/.C/.B`` per axis, the same at both terminals (see cosim_kernel.impedance;
 ``.B`` is zero in ``suspension``, whose networks pass no acceleration through).
 """
+import numpy as np
+
 from . import network as net
 from .slave import PortSlave
 
@@ -68,11 +70,13 @@ class SuspensionSlave(PortSlave):
                                  f"through (an inerter in parallel): use the FMU 'suspension_inerter'")
             self.nets[ax].start(self.delta(ax), self.rate(ax))
 
-    def impedance(self, kind: str, ax: str, ax2: str) -> float:
-        table = self._imp
-        if table is None:
-            table = self._imp = {(q, a): v for a in AXES for q, v in zip("KCB", self.nets[a].impedance())}
-        return table[(kind, ax)]
+    def impedance(self) -> np.ndarray:
+        """K, C (and B) per axis at either terminal, in the order of the impedance outputs."""
+        vec = self._imp
+        if vec is None:
+            n = 3 if self.ACCELERATION else 2
+            vec = self._imp = np.array([v for a in AXES for v in self.nets[a].impedance()[:n]])
+        return vec
 
     def rate(self, ax: str) -> float:
         return self.u[f"top.{ax}.v"] - self.u[f"bottom.{ax}.v"]

@@ -437,7 +437,7 @@ class Master:
 
     def _check_finite(self, t: float) -> None:
         buf, slot = self.buf, self.table.slot
-        x = buf[: self.table.n_signals]
+        x = buf[: self.table.external0]  # the instances' signals and the master's (coupling energy)
         bad = ~np.isfinite(x) | (np.abs(x) > DIVERGED)
         if not bad.any():
             return
@@ -452,7 +452,8 @@ class Master:
                 break
         if first is None:
             k = int(np.argmax(bad))
-            first = (self.table.name_of(k), buf[k])
+            name = self.table.name_of(k) if k < self.table.n_signals else self.table.master[k - self.table.n_signals]
+            first = (name, buf[k])
         self._log_point(t, self._log_index())
         what = "non-finite" if not np.isfinite(first[1]) else f"diverging (|value| > {DIVERGED:g})"
         raise SimulationStopped(f"signal {first[0]} became {first[1]:.6g} at t = {t:.6g} s (the first {what} "
