@@ -56,23 +56,26 @@ def child(code: str, *args) -> dict:
 
 
 def car(repeat: int, tmp: Path) -> None:
-    stop = 2.0
+    stop = 4.0
     variants = [("jacobi", 2.5e-4), ("auto", 2e-3), ("auto", 1e-3)]
     runs = {v: [] for v in variants}
     for _ in range(repeat):
         for alg, h in variants:
             runs[(alg, h)].append(child(RUN, ORCH / "car_002_S1.json", alg, h, stop, tmp / "car.mcap"))
     print(f"1. 002 S1 car, {stop:g} s simulated, logged as shipped (decimation 4), median of {repeat}")
-    print(f"   {'variant':22s} {'s wall / s sim':>15s} {'µs/step':>9s}")
-    base = [r["wall"] / stop for r in runs[variants[0]]]
+    print(f"   {'variant':22s} {'stepping s / s sim':>19s} {'whole call s / s sim':>21s} {'µs/step':>9s}")
     for (alg, h), rs in runs.items():
-        per_s = [r["wall"] / stop for r in rs]
+        loop = [r["loop"] / stop for r in rs]
+        whole = [r["wall"] / stop for r in rs]
         us = [1e6 * r["loop"] / r["steps"] for r in rs]
-        print(f"   {alg + f' at {h * 1e3:g} ms':22s} {statistics.median(per_s):15.3f} {statistics.median(us):9.0f}")
+        print(f"   {alg + f' at {h * 1e3:g} ms':22s} {statistics.median(loop):19.3f} {statistics.median(whole):21.3f} "
+              f"{statistics.median(us):9.0f}")
     for alg, h in variants[1:]:
-        ratios = [b / (r["wall"] / stop) for b, r in zip(base, runs[(alg, h)])]
-        print(f"   jacobi at 0.25 ms / {alg} at {h * 1e3:g} ms, per simulated second: median "
-              f"{statistics.median(ratios):.2f}x ({', '.join(f'{x:.2f}' for x in ratios)})")
+        for what in ("loop", "wall"):
+            ratios = [a[what] / b[what] for a, b in zip(runs[variants[0]], runs[(alg, h)])]
+            label = "stepping" if what == "loop" else "whole call"
+            print(f"   jacobi at 0.25 ms / {alg} at {h * 1e3:g} ms per simulated second ({label}): median "
+                  f"{statistics.median(ratios):.2f}x ({', '.join(f'{x:.2f}' for x in ratios)})")
 
 
 def trials(repeat: int) -> None:

@@ -149,7 +149,9 @@ class RigidBodySlave(PortSlave):
         C = JT @ (per[:, 1:2] * J) + Cc
         K = JT @ (per[:, 0:1] * J) + Kc
         stiff = bool(np.any(C) or np.any(K))
-        self._eff = (M, C, K, stiff, not (np.any(per[:, 2]) or np.any(Bc)))
+        diagonal = not (np.any(per[:, 2]) or np.any(Bc))
+        self._eff = (M, C, K, stiff, diagonal)
+        self._Minv = None if diagonal else np.linalg.inv(M)
         self._imp_seen = seen
         self._step_h = None
         return self._eff
@@ -217,9 +219,9 @@ class RigidBodySlave(PortSlave):
 
     def qdd(self) -> np.ndarray:
         if self._qdd is None:
-            M, _, _, _, diagonal = self._effective()
+            _, _, _, _, diagonal = self._effective()
             Q = self.generalised_force()
-            self._qdd = Q / self.M if diagonal else np.linalg.solve(M, Q)
+            self._qdd = Q / self.M if diagonal else self._Minv @ Q
         return self._qdd
 
     def do_step(self, current_time, step_size):

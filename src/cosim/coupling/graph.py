@@ -39,11 +39,19 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
     set_in: set[str] = set()
     ready: set[str] = set()
     pending = {i: list(outputs[i]) for i in instances}
+    unset = {i: [(x, f"{i}.{x}") for x in inputs[i]] for i in instances}  # inputs not set yet
     torn: list[str] = []
+    torn_set: set[str] = set()
     ops: list[Op] = []
 
+    missing = {target: len(srcs) for target, srcs in sources.items()}  # sources not ready yet
+    consumers: dict[str, list[str]] = {}
+    for target, srcs in sources.items():
+        for s in srcs:
+            consumers.setdefault(s, []).append(target)
+
     def input_ready(full: str) -> bool:
-        return full in torn or all(s in ready for s in sources.get(full, []))
+        return missing.get(full, 0) == 0 or full in torn_set
 
     consumed = {x for srcs in sources.values() for x in srcs}
 
@@ -56,13 +64,18 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
         outs = sorted(outs, key=lambda o: bool(depends[i][o]))
         ops.append(Op(i, new_in, outs))
         set_in.update(f"{i}.{x}" for x in new_in)
-        ready.update(f"{i}.{o}" for o in outs)
+        for o in outs:
+            full = f"{i}.{o}"
+            ready.add(full)
+            for target in consumers.get(full, ()):
+                missing[target] -= 1
         pending[i] = [o for o in pending[i] if o not in outs]
+        unset[i] = [(x, full) for x, full in unset[i] if full not in set_in]
 
     while any(pending.values()):
         progress = False
         for i in instances:
-            new_in = [x for x in inputs[i] if f"{i}.{x}" not in set_in and input_ready(f"{i}.{x}")]
+            new_in = [x for x, full in unset[i] if input_ready(full)]
             outs = computable(i, new_in)
             # read an instance when someone waits for what it can give, or when it is complete;
             # outputs nobody reads wait, so an instance is not visited twice without need
@@ -80,7 +93,7 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
                         blocked[full] = blocked.get(full, 0) + 1
         if not blocked:  # only outputs nobody reads remain
             for i in instances:
-                new_in = [x for x in inputs[i] if f"{i}.{x}" not in set_in and input_ready(f"{i}.{x}")]
+                new_in = [x for x, full in unset[i] if input_ready(full)]
                 outs = computable(i, new_in)
                 if outs:
                     emit(i, new_in, outs)
@@ -88,6 +101,7 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
         # algebraic loop: tear the input that blocks most (acceleration inputs first: the inerter loop)
         names = list(blocked)
         torn.append(max(names, key=lambda k: (k.endswith(".a"), blocked[k], -names.index(k))))
+        torn_set.add(torn[-1])
     rest: dict[str, list[str]] = {}
     for i in instances:
         left = [x for x in inputs[i] if f"{i}.{x}" not in set_in]

@@ -538,13 +538,22 @@ class _LoopSolver:
             return None
         base = buf.copy()
         S = np.zeros((len(buf), n))
-        for k in np.flatnonzero(covered):
-            col = cls._column(master, base, t0 + k)
-            if col is None:
-                return None  # a nonlinear loop: predicted, not solved
-            S[:, k] = col
+        eps = np.zeros(n)
+        for k in np.flatnonzero(covered):  # one-sided differences: the loop is checked linear below
+            eps[k] = 1e-4 * max(1.0, abs(base[t0 + k]))
+            buf[:] = base
+            buf[t0 + k] += eps[k]
+            master._evaluate(master.ops_init)
+            S[:, k] = (buf - base) / eps[k]
+        # linear: a combined perturbation, twice as large, moves every signal as the columns predict
+        buf[:] = base
+        buf[t0:t0 + n] += 2.0 * eps
+        master._evaluate(master.ops_init)
+        moved, predicted = buf - base, S @ (2.0 * eps)
         buf[:] = base
         master._evaluate(master.ops_init)
+        if not np.allclose(moved, predicted, rtol=1e-5, atol=1e-9 * max(1.0, float(np.abs(predicted).max()))):
+            return None  # a nonlinear loop: predicted, not solved
         S[np.abs(S) < 1e-12 * max(1.0, float(np.abs(S).max()))] = 0.0
         J = np.array([S[s].sum(axis=0) for s in master.plan.tear_src])  # implied torn values over torn values
         try:
@@ -553,21 +562,6 @@ class _LoopSolver:
             return None
         rows = np.flatnonzero(np.any(S != 0.0, axis=1))
         return cls(buf, rows, S[rows], inv)
-
-    @staticmethod
-    def _column(master: Master, base: np.ndarray, slot: int) -> np.ndarray | None:
-        """d(every signal)/d(one torn input) by central differences; None where it is not linear."""
-        buf = master.buf
-        eps = 1e-4 * max(1.0, abs(base[slot]))
-        diff = []
-        for e in (eps, -eps):
-            buf[:] = base
-            buf[slot] += e
-            master._evaluate(master.ops_init)
-            diff.append((buf - base) / e)
-        if not np.allclose(diff[0], diff[1], rtol=1e-6, atol=1e-9 * max(1.0, float(np.abs(diff[0]).max()))):
-            return None
-        return 0.5 * (diff[0] + diff[1])
 
     def correct(self, residual: np.ndarray) -> None:
         self.buf[self.rows] += self.S @ (self.inv @ residual)
