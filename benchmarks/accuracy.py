@@ -30,13 +30,15 @@ def main():
     ap.add_argument("--steps", nargs="*", type=float, default=[2e-3, 1e-3, 5e-4, 2e-4])
     ap.add_argument("--files", nargs="*", default=["quarter_car_passive.json", "quarter_car_parallel_inerter.json",
                                                    "quarter_car_skyhook.json", "quarter_car_series_inerter.json"])
+    ap.add_argument("--algorithms", nargs="*", default=["auto", "jacobi", "gauss-seidel"])
+    ap.add_argument("--orders", nargs="*", type=int, default=[0, 1, 2])
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
     print(f"{'orchestration':34s} {'algorithm':13s} {'order':>5s} " + " ".join(f"{'h=' + format(h, 'g'):>17s}" for h in a.steps))
     print(f"{'':34s} {'':13s} {'':>5s} " + " ".join(f"{'rms% / peak%':>17s}" for _ in a.steps))
     for f in a.files:
-        for alg in ("jacobi", "gauss-seidel"):
-            for order in (0, 1, 2):
+        for alg in a.algorithms:
+            for order in a.orders:
                 cells = []
                 for h in a.steps:
                     try:
