@@ -57,9 +57,10 @@ def test_the_shipped_quarter_cars_run_auto_and_plain_gauss_seidel_diverges_at_b_
 
     res = simulate(ORCH / "quarter_car_parallel_inerter.json", output=tmp_path / "a.mcap", sets=["strut.b=40"])
     assert res.orchestration.algorithm == "auto" and not res.stats.energy_warnings
-    with pytest.warns(CouplingEnergyWarning, match="the coupling of strut"), pytest.raises(SimulationStopped):
+    with pytest.warns(CouplingEnergyWarning) as record, pytest.raises(SimulationStopped):
         simulate(ORCH / "quarter_car_parallel_inerter.json", output=tmp_path / "g.mcap", sets=["strut.b=40"],
                  algorithm="gauss-seidel")
+    assert any(str(w.message).startswith("the coupling of strut ") for w in record)
 
 
 def test_series_inerter_car_sweep_under_the_default_algorithm(tmp_path, built_fmus):
