@@ -36,82 +36,95 @@ def build(instances: list[str], inputs: dict[str, list[str]], outputs: dict[str,
     output o reads directly; ``sources["i.var"]``: outputs ("j.var") summed into that input
     (inputs absent from ``sources`` are fed from outside: track, start value).
     """
-    set_in: set[str] = set()
-    ready: set[str] = set()
-    pending = {i: list(outputs[i]) for i in instances}
-    unset = {i: [(x, f"{i}.{x}") for x in inputs[i]] for i in instances}  # inputs not set yet
-    torn: list[str] = []
-    torn_set: set[str] = set()
-    ops: list[Op] = []
-
-    missing = {target: len(srcs) for target, srcs in sources.items()}  # sources not ready yet
-    consumers: dict[str, list[str]] = {}
-    for target, srcs in sources.items():
-        for s in srcs:
-            consumers.setdefault(s, []).append(target)
-
-    def input_ready(full: str) -> bool:
-        return missing.get(full, 0) == 0 or full in torn_set
-
-    consumed = {x for srcs in sources.values() for x in srcs}
-
-    def computable(i, extra_inputs):
-        have = set_in | {f"{i}.{x}" for x in extra_inputs}
-        return [o for o in pending[i] if all(f"{i}.{d}" in have for d in depends[i][o])]
-
-    def emit(i, new_in, outs):
-        # outputs without feedthrough first: Gauss-Seidel reads them right after a step as one block
-        outs = sorted(outs, key=lambda o: bool(depends[i][o]))
-        ops.append(Op(i, new_in, outs))
-        set_in.update(f"{i}.{x}" for x in new_in)
-        for o in outs:
-            full = f"{i}.{o}"
-            ready.add(full)
-            for target in consumers.get(full, ()):
-                missing[target] -= 1
-        pending[i] = [o for o in pending[i] if o not in outs]
-        unset[i] = [(x, full) for x, full in unset[i] if full not in set_in]
-
-    while any(pending.values()):
-        progress = False
-        for i in instances:
-            new_in = [x for x, full in unset[i] if input_ready(full)]
-            outs = computable(i, new_in)
-            # read an instance when someone waits for what it can give, or when it is complete;
-            # outputs nobody reads wait, so an instance is not visited twice without need
-            if outs and (len(outs) == len(pending[i]) or any(f"{i}.{o}" in consumed for o in outs)):
-                emit(i, new_in, outs)
-                progress = True
-        if progress or not any(pending.values()):
+    s = _Scheduler(instances, inputs, depends, sources, outputs)
+    while any(s.pending.values()):
+        if s.advance() or not any(s.pending.values()):
             continue
-        blocked = {}
-        for i in instances:
-            for o in pending[i]:
-                for d in depends[i][o]:
-                    full = f"{i}.{d}"
-                    if full not in set_in and not input_ready(full):
-                        blocked[full] = blocked.get(full, 0) + 1
-        if not blocked:  # only outputs nobody reads remain
-            for i in instances:
-                new_in = [x for x, full in unset[i] if input_ready(full)]
-                outs = computable(i, new_in)
-                if outs:
-                    emit(i, new_in, outs)
-            continue
-        # algebraic loop: tear the input that blocks most (acceleration inputs first: the inerter loop)
-        names = list(blocked)
-        torn.append(max(names, key=lambda k: (k.endswith(".a"), blocked[k], -names.index(k))))
-        torn_set.add(torn[-1])
-    rest: dict[str, list[str]] = {}
+        blocked = s.blocked()
+        if blocked:  # algebraic loop: tear the input that blocks most (acceleration inputs first)
+            names = list(blocked)
+            s.tear(max(names, key=lambda k: (k.endswith(".a"), blocked[k], -names.index(k))))
+        else:  # only outputs nobody reads remain
+            s.flush()
     for i in instances:
-        left = [x for x in inputs[i] if f"{i}.{x}" not in set_in]
+        left = [x for x in inputs[i] if f"{i}.{x}" not in s.set_in]
         if left:
-            rest[i] = left
-    for i, left in rest.items():
-        ops.append(Op(i, left, []))
+            s.ops.append(Op(i, left, []))
     state_outputs = {i: [o for o in outputs[i] if not depends[i][o]] for i in instances}
-    return Schedule(ops, torn, _loops(instances, inputs, outputs, depends, sources),
+    return Schedule(s.ops, s.torn, _loops(instances, inputs, outputs, depends, sources),
                     _gs_order(instances, inputs, state_outputs, sources), state_outputs)
+
+
+class _Scheduler:
+    """The state of the scheduling: inputs set, outputs ready, what each input still waits for."""
+
+    def __init__(self, instances, inputs, depends, sources, outputs):
+        self.instances, self.depends = instances, depends
+        self.set_in: set[str] = set()
+        self.pending = {i: list(outputs[i]) for i in instances}
+        self.unset = {i: [(x, f"{i}.{x}") for x in inputs[i]] for i in instances}  # inputs not set yet
+        self.torn: list[str] = []
+        self.torn_set: set[str] = set()
+        self.ops: list[Op] = []
+        self.missing = {target: len(srcs) for target, srcs in sources.items()}  # sources not ready yet
+        self.consumers: dict[str, list[str]] = {}
+        for target, srcs in sources.items():
+            for src in srcs:
+                self.consumers.setdefault(src, []).append(target)
+        self.consumed = {x for srcs in sources.values() for x in srcs}
+
+    def ready(self, full: str) -> bool:
+        return self.missing.get(full, 0) == 0 or full in self.torn_set
+
+    def computable(self, i, extra_inputs) -> list[str]:
+        have = self.set_in | {f"{i}.{x}" for x in extra_inputs}
+        return [o for o in self.pending[i] if all(f"{i}.{d}" in have for d in self.depends[i][o])]
+
+    def emit(self, i, new_in, outs) -> None:
+        # outputs without feedthrough first: Gauss-Seidel reads them right after a step as one block
+        outs = sorted(outs, key=lambda o: bool(self.depends[i][o]))
+        self.ops.append(Op(i, new_in, outs))
+        self.set_in.update(f"{i}.{x}" for x in new_in)
+        for o in outs:
+            for target in self.consumers.get(f"{i}.{o}", ()):
+                self.missing[target] -= 1
+        self.pending[i] = [o for o in self.pending[i] if o not in outs]
+        self.unset[i] = [(x, full) for x, full in self.unset[i] if full not in self.set_in]
+
+    def advance(self) -> bool:
+        """One pass over the instances; True when an op was emitted.  An instance is read when
+        someone waits for what it can give, or when it is complete: outputs nobody reads wait, so
+        an instance is not visited twice without need."""
+        progress = False
+        for i in self.instances:
+            new_in = [x for x, full in self.unset[i] if self.ready(full)]
+            outs = self.computable(i, new_in)
+            if outs and (len(outs) == len(self.pending[i]) or any(f"{i}.{o}" in self.consumed for o in outs)):
+                self.emit(i, new_in, outs)
+                progress = True
+        return progress
+
+    def blocked(self) -> dict[str, int]:
+        """Inputs the pending outputs wait for, with how many outputs each blocks."""
+        out: dict[str, int] = {}
+        for i in self.instances:
+            for o in self.pending[i]:
+                for d in self.depends[i][o]:
+                    full = f"{i}.{d}"
+                    if full not in self.set_in and not self.ready(full):
+                        out[full] = out.get(full, 0) + 1
+        return out
+
+    def tear(self, full: str) -> None:
+        self.torn.append(full)
+        self.torn_set.add(full)
+
+    def flush(self) -> None:
+        for i in self.instances:
+            new_in = [x for x, full in self.unset[i] if self.ready(full)]
+            outs = self.computable(i, new_in)
+            if outs:
+                self.emit(i, new_in, outs)
 
 
 def _loops(instances, inputs, outputs, depends, sources) -> list[list[str]]:
