@@ -67,7 +67,7 @@ def test_series_inerter_car_sweep_under_the_default_algorithm(tmp_path, built_fm
     """004 layout (k2 || (c + b)): the series branch's state, fast for small b, is integrated by the
     strut; the body takes the branch's settled inertance or its damping, whichever the step sees."""
     ms, mu, k, c, kt = 250.0, 35.0, 120000.0, 4000.0, 150000.0
-    for b in [0.5, 2, 5, 20, 40, 100, 320]:
+    for b in [0, 0.5, 2, 5, 20, 40, 100, 320]:
         res = simulate(ORCH / "quarter_car_series_inerter.json", output=tmp_path / "s.mcap", sets=[f"strut.b={b}"])
         log = read(res.log_path)
         a_ref, _ = ref.series(ms, mu, k, c, b, kt, 0.1, log.time)
