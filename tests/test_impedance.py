@@ -70,7 +70,9 @@ def test_series_inerter_car_sweep_under_the_default_algorithm(tmp_path, built_fm
     for b in [0, 0.5, 2, 5, 20, 40, 100, 320]:
         res = simulate(ORCH / "quarter_car_series_inerter.json", output=tmp_path / "s.mcap", sets=[f"strut.b={b}"])
         log = read(res.log_path)
-        a_ref, _ = ref.series(ms, mu, k, c, b, kt, 0.1, log.time)
+        # without its inerter the series branch carries nothing: the spring alone
+        a_ref, _ = ref.series(ms, mu, k, c, b, kt, 0.1, log.time) if b else ref.parallel(ms, mu, k, 0.0, 0.0, kt, 0.1,
+                                                                                            log.time)
         assert abs(rms(log["body.top.z.a"]) - rms(a_ref)) / rms(a_ref) < 0.005, b
         assert np.all(log["master.iterations"] == 1.0)
 
