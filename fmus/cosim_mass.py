@@ -33,6 +33,7 @@ class CosimMass(PortSlave):
         self.parameter("m", 1.0, "mass", "kg")
         self.parameter("x0", 0.0, "initial displacement", "m")
         self.parameter("v0", 0.0, "initial velocity", "m/s")
+        self.limits(("m",), min=0.0, strict=True)
         for f in FORCES:
             self.input(f, 0.0, "force on the body", "N")
         for p in PORTS:

@@ -83,6 +83,9 @@ class CosimMechatronic(PortSlave):
         self.parameter("alpha", 0.8958, "F_c / F_s (002: 0.8958)")
         self.parameter("v_s", 15.46e-3, "Stribeck velocity (002: 15.46 mm/s)", "m/s")
         self.parameter("F_v", 0.0016, "viscous friction (002: 0.0016 Ns/m)", "N.s/m")
+        self.limits(("b_m", "c_m", "k", "b", "c", "K_m", "R_a", "k_s", "c_s", "epsilon", "F_s", "F_v"), min=0.0)
+        self.limits(("alpha",), min=0.0, max=1.0)
+        self.limits(("L_a", "v_s"), min=0.0, strict=True)
         for name in KINEMATIC:
             self.input(name, 0.0, "terminal motion", {"x": "m", "v": "m/s", "a": "m/s2"}[name[-1]])
         self.input("circuit", 1.0, "active circuit (1, 2, 3)")

@@ -82,6 +82,8 @@ class CosimRailContact(PortSlave):
         P("flange_gap", 0.008, "flange clearance each side", "m")
         P("k_flange", 1.5e7, "flange contact stiffness", "N/m")
         P("V_min", 0.1, "creepages use max(V, V_min)", "m/s")
+        self.limits(("f11", "f12", "f22", "f33", "lambda", "kz", "cz", "mu", "flange_gap", "k_flange"), min=0.0)
+        self.limits(("r0", "a", "W", "V_min"), min=0.0, strict=True)
         for name in KIN:
             angle = name.split(".")[1] in ("roll", "yaw")
             unit = ("rad" if angle else "m") + ("/s" if name.endswith(".v") else "")

@@ -56,6 +56,8 @@ class CosimRig(PortSlave):
         self.parameter("m_a", 5.0, "moving mass of the actuator", "kg")
         self.parameter("noise", 0.0, "load-cell noise (standard deviation)", "N")
         self.parameter("seed", 1, "seed of noise and multisine phases")
+        self.limits(("frequency", "f0", "f1", "duration", "taper", "damping", "noise"), min=0.0)
+        self.limits(("bandwidth", "stroke", "force_limit", "m_a"), min=0.0, strict=True)
         for port in ("moving", "fixed"):
             self.input(f"{port}.z.F", 0.0, "force on this side", "N")
         self.output("moving.z.x", lambda: self.x, (), "actuator displacement", "m")

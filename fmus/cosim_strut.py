@@ -49,6 +49,7 @@ class CosimStrut(PortSlave):
         self.parameter("mode", "passive", "passive | skyhook")
         self.parameter("c_max", 1500.0, "skyhook damping when on", "N.s/m")
         self.parameter("c_min", 900.0, "skyhook damping when off", "N.s/m")
+        self.limits((*ELEMENTS, "c_max", "c_min"), min=0.0)
         for name in KINEMATIC:
             unit = {"x": "m", "v": "m/s", "a": "m/s2"}[name[-1]]
             self.input(name, 0.0, "terminal motion", unit)

@@ -30,6 +30,8 @@ class CosimTyre(PortSlave):
         self.parameter("c", 0.0, "tyre damping", "N.s/m")
         self.parameter("liftoff", False, "allow the tyre to leave the road")
         self.parameter("F_static", 3560.0, "static wheel load (used with liftoff)", "N")
+        self.limits(("k",), min=0.0, strict=True)
+        self.limits(("c", "F_static"), min=0.0)
         for name in INPUTS:
             self.input(name, 0.0, "terminal motion", "m" if name.endswith("x") else "m/s")
         self.output("top.z.F", self.force, INPUTS, "force on the wheel", "N")

@@ -75,6 +75,7 @@ class RigidBodySlave(PortSlave):
             self.parameter(f"{dof}0", 0.0, f"initial {dof}", unit)
             self.parameter(f"{dof}_v0", 0.0, f"initial {dof} rate", unit + "/s")
         self.parameter("ay_frame_on", True, "apply the input ay_frame (curving) as -m·ay_frame laterally")
+        self.limits({name for name, _, _ in self.INERTIA.values()}, min=0.0, strict=True)
         self.n = len(self.DOF)
         self.q = np.zeros(self.n)
         self.qd = np.zeros(self.n)

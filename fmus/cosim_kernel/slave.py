@@ -39,6 +39,7 @@ class PortSlave(Fmi2Slave):
         self.u: dict = {}
         self.output_dependencies: dict[str, list[str]] = {}
         self.units: dict[str, str] = {}  # written into modelDescription.xml by the build
+        self.ranges: dict[str, tuple] = {}  # parameter -> (min, max, strict): written there too
         self.arrays: dict[str, np.ndarray] = {}  # inputs kept in numpy arrays (impedance), saved with the state
         self._array_inputs: dict[str, tuple] = {}  # input name -> (array, index)
         self._array_outputs: dict[str, tuple] = {}  # output name -> (provider, index)
@@ -57,6 +58,27 @@ class PortSlave(Fmi2Slave):
         if unit:
             self.units[name] = unit
         self.register_variable(cls(name, **kw), nested=False)
+
+    def limits(self, names, min: float | None = None, max: float | None = None, strict: bool = False) -> None:
+        """The valid range of Real parameters ``names``: [min, max] (``strict``: min itself excluded).
+        The build writes min and max into modelDescription.xml, cosim checks values against them
+        before instantiating, and the slave refuses a value outside them at initialisation."""
+        for n in names:
+            self.ranges[n] = (min, max, strict)
+
+    def check_ranges(self) -> None:
+        """Refuse parameters outside their range or not finite, naming the value and the range."""
+        import math
+
+        for n, (lo, hi, strict) in self.ranges.items():
+            v = self.p[n]
+            unit = f" {self.units[n]}" if n in self.units else ""
+            if not math.isfinite(v):
+                raise ValueError(f"{n} must be a finite number, got {v}")
+            if lo is not None and (v <= lo if strict else v < lo):
+                raise ValueError(f"{n} must be {'>' if strict else '>='} {lo:g}{unit}, got {v:g}")
+            if hi is not None and v > hi:
+                raise ValueError(f"{n} must be <= {hi:g}{unit}, got {v:g}")
 
     def input(self, name: str, start: float = 0.0, description: str = "", unit: str | None = None):
         """A continuous real input."""
@@ -212,6 +234,7 @@ class PortSlave(Fmi2Slave):
         self.time = float(start_time)
 
     def enter_initialization_mode(self):
+        self.check_ranges()
         self.initialise()
 
     def exit_initialization_mode(self):

@@ -36,6 +36,7 @@ class SuspensionSlave(PortSlave):
             self.parameter(f"network_{ax}", "k || c", f"network along {ax}")
             for name, unit in ELEMENTS.items():
                 self.parameter(f"{name}_{ax}", 0.0, f"element {name} along {ax}", unit)
+        self.limits([f"{name}_{ax}" for ax in AXES for name in ELEMENTS], min=0.0)
         self.q = "xva" if self.ACCELERATION else "xv"
         for t in ("top", "bottom"):
             for ax in AXES:

@@ -268,10 +268,24 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             if pname not in info.variables or pname not in settable:
                 raise CosimError(f"{prefix}: {inst!r} has no parameter {pname!r}; its parameters are "
                                  f"{', '.join(n for n in settable if info.variables[n].causality == 'parameter')}")
-            vtype = info.variables[pname].type
-            ok = isinstance(value, _PY_TYPES[vtype]) and not (vtype != "Boolean" and isinstance(value, bool))
+            var = info.variables[pname]
+            ok = isinstance(value, _PY_TYPES[var.type]) and not (var.type != "Boolean" and isinstance(value, bool))
             if not ok:
-                raise CosimError(f"{prefix}: expected a {vtype} value, got {value!r}")
+                raise CosimError(f"{prefix}: expected a {var.type} value, got {value!r}")
+            if var.type == "Real":
+                _check_range(prefix, f"{inst}.{pname}", var, float(value))
+
+
+def _check_range(prefix: str, name: str, var, value: float) -> None:
+    """A Real value must be finite and inside the range its modelDescription declares."""
+    unit = f" {var.unit}" if var.unit else ""
+    what = f" ({var.description})" if var.description else ""
+    if not math.isfinite(value):
+        raise CosimError(f"{prefix}: {name}{what} must be a finite number, got {value}")
+    if var.min is not None and value < var.min:
+        raise CosimError(f"{prefix}: {name}{what} is {value:g}{unit}, below its minimum {var.min:g}{unit}")
+    if var.max is not None and value > var.max:
+        raise CosimError(f"{prefix}: {name}{what} is {value:g}{unit}, above its maximum {var.max:g}{unit}")
 
 
 def _split(ref: str, orch: Orchestration, where: str) -> tuple[str, str]:

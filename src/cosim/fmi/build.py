@@ -34,7 +34,7 @@ BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", 
             "carbody": "cosim_carbody", "bogie": "cosim_bogie", "wheelset": "cosim_wheelset",
             "rail_contact": "cosim_rail_contact", "suspension": "cosim_suspension",
             "suspension_inerter": "cosim_suspension_inerter"}
-BUILD_FORMAT = 1
+BUILD_FORMAT = 2
 
 
 def sources_dir() -> Path:
@@ -110,14 +110,15 @@ def _build_one(name: str, dest: Path) -> None:
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         cls = get_model_class(script)
         probe = cls(instance_name="probe", resources=str(src))
-        complete_model_description(Path(out), probe.output_dependencies, probe.units)
+        complete_model_description(Path(out), probe.output_dependencies, probe.units, probe.ranges)
         part = dest.with_suffix(f".{os.getpid()}.part")
         shutil.move(str(out), part)
         part.replace(dest)  # atomic: concurrent builders never see half an FMU
 
 
-def complete_model_description(fmu: Path, dependencies: dict, units: dict) -> None:
-    """Add units, output dependencies and InitialUnknowns to ``fmu``'s modelDescription.xml."""
+def complete_model_description(fmu: Path, dependencies: dict, units: dict, ranges: dict | None = None) -> None:
+    """Add units, parameter ranges (min, max), output dependencies and InitialUnknowns to ``fmu``'s
+    modelDescription.xml."""
     with zipfile.ZipFile(fmu) as z:
         members = {i.filename: z.read(i.filename) for i in z.infolist()}
     root = ET.fromstring(members["modelDescription.xml"])
@@ -137,6 +138,15 @@ def complete_model_description(fmu: Path, dependencies: dict, units: dict) -> No
             real = v.find("Real")
             if u and real is not None:
                 real.set("unit", u)
+
+    for v in variables:
+        lo, hi, _ = (ranges or {}).get(v.get("name"), (None, None, False))
+        real = v.find("Real")
+        if real is not None:
+            if lo is not None:
+                real.set("min", repr(float(lo)))
+            if hi is not None:
+                real.set("max", repr(float(hi)))
 
     old = root.find("ModelStructure")
     if old is not None:

@@ -10,6 +10,7 @@ variables are parameters only.
 from __future__ import annotations
 
 import ctypes
+import re
 import zipfile
 from pathlib import Path, PurePosixPath
 
@@ -20,6 +21,9 @@ from cosim.errors import CosimError
 from cosim.fmi.model import FmuInfo
 
 _EXTRACTED: dict[Path, Path] = {}
+# live instances by instance name: pythonfmu calls the logger of the instance created last for every
+# instance of the process, and passes the sending instance's name, so messages are routed by it
+_LIVE: dict[str, "FmuInstance"] = {}
 
 
 def safe_extract(fmu: Path, dest: Path) -> Path:
@@ -71,6 +75,7 @@ class FmuInstance:
             addLoggerProxy(ctypes.byref(self._callbacks))
         except Exception:  # noqa: BLE001 - formatting proxy is optional
             pass
+        _LIVE[self.name] = self
         self._call("instantiate", lambda: self._slave.instantiate(callbacks=self._callbacks, loggingOn=True))
         self.component = self._slave.component
         dll = self._slave.dll
@@ -85,20 +90,25 @@ class FmuInstance:
 
     def _log(self, env, instance, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        self.messages.append(text.strip())
+        name = instance.decode("utf-8", "replace") if isinstance(instance, bytes) else str(instance or "")
+        _LIVE.get(name, self).messages.append(text.strip())
 
     def last_message(self) -> str:
+        """The FMU's last message, its last line (a Python FMU's exception as its text)."""
         for m in reversed(self.messages):
             line = m.strip().splitlines()[-1] if m.strip() else ""
             if line:
-                return line
+                exc = re.fullmatch(r"[A-Za-z_]*(?:Error|Exception)\((['\"])(.*)\1\)", line)
+                return exc.group(2) if exc else line
         return "no message from the FMU"
 
     def _call(self, what: str, fn):
         try:
             return fn()
         except Exception as e:  # noqa: BLE001 - FMU failures become one readable line
-            raise CosimError(f"{self.name}: {what} failed: {self.last_message()} ({e})") from None
+            if self.messages:
+                raise CosimError(f"{self.name}: {self.last_message()} (the FMU refused {what})") from None
+            raise CosimError(f"{self.name}: {what} failed without a message from the FMU ({e})") from None
 
     def setup(self, start: float, stop: float) -> None:
         self._call("setupExperiment", lambda: self._slave.setupExperiment(startTime=start, stopTime=stop))
@@ -110,6 +120,8 @@ class FmuInstance:
         self._call("exitInitializationMode", self._slave.exitInitializationMode)
 
     def terminate(self) -> None:
+        if _LIVE.get(self.name) is self:
+            del _LIVE[self.name]
         if self._slave is not None:
             try:
                 self._slave.terminate()

@@ -28,6 +28,13 @@ def _typed(vtype: str, start):
     return start
 
 
+def _number(text) -> float | None:
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):
+        return None
+
+
 @dataclass
 class Variable:
     name: str
@@ -39,6 +46,8 @@ class Variable:
     unit: str | None
     description: str | None
     depends_on: list[str] | None = None  # outputs: inputs read directly (None: unknown → all)
+    min: float | None = None  # Real: the valid range the modelDescription declares
+    max: float | None = None
 
 
 @dataclass
@@ -70,7 +79,8 @@ class FmuInfo:
         variables = {}
         for v in md.modelVariables:
             variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                         _typed(v.type, v.start), getattr(v, "unit", None), v.description)
+                                         _typed(v.type, v.start), getattr(v, "unit", None), v.description,
+                                         min=_number(getattr(v, "min", None)), max=_number(getattr(v, "max", None)))
         inputs = [n for n, v in variables.items() if v.causality == "input"]
         for u in md.outputs:
             deps = u.dependencies
