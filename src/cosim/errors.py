@@ -1,4 +1,4 @@
-"""Errors that are the user's to fix: printed as one line, never a traceback."""
+"""Errors that are the user's (or the environment's) to fix: printed as one line, never a traceback."""
 
 
 class CosimError(Exception):
@@ -7,3 +7,11 @@ class CosimError(Exception):
 
 class SimulationStopped(CosimError):
     """The run stopped early (a NaN/Inf signal, an FMU error); the log stays readable."""
+
+
+class RunInterrupted(SimulationStopped):
+    """SIGINT or SIGTERM stopped the run between two steps; the log is finished and marked so."""
+
+    def __init__(self, message: str, signal_name: str = "SIGINT"):
+        super().__init__(message)
+        self.signal_name = signal_name

@@ -11,7 +11,7 @@ import numpy as np
 import cosim
 from cosim import orchestration as _orch
 from cosim import tracks as _track
-from cosim.errors import CosimError, SimulationStopped
+from cosim.errors import CosimError, RunInterrupted, SimulationStopped
 from cosim.fmi.instance import FmuInstance
 from cosim.logs import McapLog
 from cosim.coupling.master import Master, RunStats
@@ -73,26 +73,125 @@ def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunR
 
     ``options`` (or its fields as keywords: ``simulate(path, output="out/a.mcap", sets=["strut.b=10"])``)
     say what changes and where the log goes.  Returns a :class:`RunResult`; raises
-    :class:`CosimError` for bad input.  When the run stops early (non-finite signal, FMU failure)
-    the log is closed and readable and the :class:`SimulationStopped` error is raised after it.
+    :class:`CosimError` for bad input.  When the run stops early (non-finite signal, FMU failure,
+    SIGINT or SIGTERM) the log is finished, marked incomplete and readable, and the
+    :class:`SimulationStopped` (:class:`RunInterrupted`) error is raised after it.  A run that
+    fails before its first step leaves an existing log untouched.
     """
     opts = options if options is not None else RunOptions(**fields)
     orch = load(orchestration, opts)
+    out = log_target(orch, opts.output) if opts.log else None
     external = ExternalInputs(track_source(orch), TimeSource(orch.source_inputs))
     instances: dict[str, FmuInstance] = {}
     logger = None
+    with _StopOnSignals() as stop:
+        try:
+            instances.update(instantiate(orch))
+            master = make_master(orch, instances, external, opts.log)
+            master.stop = stop
+            if out is not None:
+                logger = open_log(orch, master, external, out)
+                master.logger = logger
+            return RunResult(orch, _run(master, logger), out)
+        except SimulationStopped as e:
+            if logger is None:
+                raise
+            raise _naming_log(e, logger, _finish_failed(logger, e)) from None
+        except OSError as e:  # the log could not be written (full disk, quota, a vanished folder)
+            if logger is None:
+                raise
+            logger.abandon()
+            raise CosimError(f"{logger.path}: writing the log failed at t = {master.t:.6g} s: {e.strerror or e}; "
+                             f"what was written is kept in {logger.partial} ('cosim recover' makes it "
+                             f"whole)") from None
+        except BaseException as e:
+            if logger is not None:
+                _finish_failed(logger, e)
+            raise
+        finally:
+            for fmu in instances.values():
+                fmu.terminate()
+
+
+class _StopOnSignals:
+    """SIGINT and SIGTERM ask the master to stop after the current step (a second one stops at
+    once); installed only in the main thread, the previous handlers restored after the run."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        from cosim.coupling.master import StopFlag
+
+        self.flag, self.saved = StopFlag(), {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved[sig] = signal.signal(sig, self._handler)
+        return self.flag
+
+    def _handler(self, signum, frame):
+        import signal
+
+        if self.flag.name is not None:
+            raise KeyboardInterrupt
+        self.flag.name = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        import signal
+
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def log_target(orch: _orch.Orchestration, output) -> Path:
+    """The log file of the run, checked not to be one of its inputs or a folder."""
+    out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
+    if out.is_dir():
+        raise CosimError(f"-o {out}: is a folder; expected the name of an MCAP log file")
+    inputs = {orch.path: "the orchestration"}
+    inputs.update({info.path: f"the FMU of {name}" for name, info in orch.fmus.items()})
+    tfile = _orch.track_file(orch) if orch.track else None
+    if tfile is not None:
+        inputs[Path(tfile)] = "the track file"
+    for p, what in inputs.items():
+        if out.exists() and Path(p).exists() and out.resolve() == Path(p).resolve():
+            raise CosimError(f"-o {out}: is {what} of this run; the log must go to another file")
+    return out
+
+
+def _finish_failed(logger: McapLog, e: BaseException) -> bool:
+    """Close the log of a run that did not finish, marked incomplete; a run that stopped before
+    its first step over an existing log of the same name is discarded instead, so that the old
+    log stays as it was.  Returns whether the log was kept."""
+    early = logger.count <= 1 and not isinstance(e, (RunInterrupted, KeyboardInterrupt))
+    if early and logger.path.exists():
+        logger.discard()
+        return False
+    if isinstance(e, RunInterrupted):
+        why = f"interrupted by {e.signal_name}"
+    elif isinstance(e, KeyboardInterrupt):
+        why = "interrupted"
+    elif isinstance(e, CosimError):
+        why = f"stopped: {e}"
+    else:
+        why = f"aborted: {type(e).__name__}: {e}"
     try:
-        instances.update(instantiate(orch))
-        master = make_master(orch, instances, external, opts.log)
-        if opts.log:
-            logger = open_log(orch, master, external, opts.output)
-            master.logger = logger
-        return RunResult(orch, _run(master, logger), logger.path if logger else None)
-    finally:
-        if logger is not None:
-            logger.close()
-        for fmu in instances.values():
-            fmu.terminate()
+        logger.close(complete=False, reason=why)
+    except CosimError:
+        return False  # the partial file is kept; the original error is the one to report
+    return True
+
+
+def _naming_log(e: SimulationStopped, logger: McapLog, kept: bool) -> SimulationStopped:
+    """The error again, saying where the log is (or that the old one was left as it was)."""
+    where = f"log: {logger.path}, marked incomplete" if kept else \
+        f"nothing was logged; {logger.path} was left as it was"
+    again = type(e)(f"{e} ({where})")
+    if isinstance(e, RunInterrupted):
+        again.signal_name = e.signal_name
+    again.energy_warnings = getattr(e, "energy_warnings", [])  # what the energy monitor flagged first
+    return again
 
 
 def load(orchestration, opts: RunOptions) -> _orch.Orchestration:
@@ -182,15 +281,8 @@ def open_log(orch: _orch.Orchestration, master: Master, external, output) -> Mca
 
 
 def _run(master: Master, logger: McapLog | None) -> RunStats:
-    """Step to the end; the log is closed (and named in the message) when the run stops early."""
-    try:
-        stats = master.run()
-    except SimulationStopped as e:
-        if logger is not None:
-            logger.close()
-        stopped = SimulationStopped(f"{e}" + (f" (log: {logger.path})" if logger else ""))
-        stopped.energy_warnings = getattr(e, "energy_warnings", [])  # what the energy monitor flagged first
-        raise stopped from None
+    """Step to the end; finish the log with the run's statistics."""
+    stats = master.run()
     if logger is not None:
         logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
                                     "max_loop_residual": stats.max_loop_residual,

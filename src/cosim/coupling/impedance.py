@@ -123,10 +123,14 @@ class ImpedanceCoupling:
         self.m, nt = len(p.force_slots), len(p.g_coef)
         self.hist = np.zeros((3, nt))
         self.flat = self.hist.reshape(-1)
+        self.nt = nt
+        self.reweight(weights)
+
+    def reweight(self, weights: np.ndarray) -> None:
+        """The extrapolation weights (3,) of the motions to the step's use point."""
         w = np.array([weights[0] - 1.0, weights[1], weights[2]])
         # rotated so that row r of the ring holds the motions at t_n when n % 3 == r
-        self.rot = [np.concatenate([np.full(nt, w[(r - j) % 3]) for j in range(3)]) for r in range(3)]
-        self.nt = nt
+        self.rot = [np.concatenate([np.full(self.nt, w[(r - j) % 3]) for j in range(3)]) for r in range(3)]
 
     def start(self) -> None:
         """At the start time: every history row holds the motions at t_0."""

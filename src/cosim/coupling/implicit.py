@@ -172,7 +172,8 @@ class ImplicitMaster(Master):
 
     # -- run ------------------------------------------------------------------------------
     def _run(self, progress=None) -> RunStats:
-        t0, h, n_steps, tr_at, tr_step = self._grid()
+        t0, h, n_full, tr_at, tr_step, h_last = self._grid()
+        n_steps = n_full + bool(h_last)
         stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.names)
         buf = self.buf
         ntr = len(self.track_pos)
@@ -192,12 +193,15 @@ class ImplicitMaster(Master):
         for n in range(n_steps):
             t = t0 + n * h
             self.t = t
+            hn = h if n < n_full else h_last  # the last step lands on the stop time
+            if n == n_full:
+                w = extrapolation_weights(min(self.order, 2), np.full(len(self.iface), h_last / h))
             u_n = buf[self.in_slots].copy()
             x0 = w[0] * hist[0] + w[1] * hist[1] + w[2] * hist[2]
-            its = self._advance(t, h, u_n, x0, track_at,
+            its = self._advance(t, hn, u_n, x0, track_at,
                                 known=(tr_step[n], tr_at[n + 1]) if ntr else (None, None))
             iterations += its
-            t = t0 + (n + 1) * h
+            t = t0 + n * h + hn
             self.t = t
             buf[self.table.residual] = self._last_res
             buf[self.table.iterations] = its
@@ -206,4 +210,6 @@ class ImplicitMaster(Master):
             self.accept_scale(hist[0])
             self._point_done(n, t, log_idx, progress)
         stats.iterations = iterations
-        return self._finish(stats, wall0, n_steps, h, max_res)
+        if h_last and n_steps % self.orch.decimation:
+            self._log_point(t, log_idx)  # the stop time is always logged
+        return self._finish(stats, wall0, n_steps, self.orch.stop_time - t0, max_res)

@@ -35,7 +35,7 @@ import numpy as np
 from cosim.coupling import plan as _plan
 from cosim.coupling.energy import EnergyMonitor
 from cosim.coupling.impedance import ImpedanceCoupling
-from cosim.errors import CosimError, SimulationStopped
+from cosim.errors import CosimError, RunInterrupted, SimulationStopped
 
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
 
@@ -120,6 +120,12 @@ class Step(NamedTuple):
     f_get: object
 
 
+class StopFlag:
+    """A request to stop between steps: ``name`` of the signal that asked (None: keep going)."""
+
+    name: str | None = None
+
+
 class Master:
     """Steps initialised FMU instances (``instances``: name → FmuInstance) over a time grid."""
 
@@ -130,6 +136,7 @@ class Master:
         self.algorithm = orch.algorithm
         self.order = orch.extrapolation
         self.t = orch.start_time
+        self.stop = StopFlag()  # set by a signal handler: the run stops after the current step
         targets = [it.target for it in track_source.inputs] if track_source else []
         self.plan = _plan.build(orch, targets, logging)
         self.schedule, self.table = self.plan.schedule, self.plan.table
@@ -238,7 +245,7 @@ class Master:
             return self._run(progress)
 
     def _run(self, progress=None) -> RunStats:
-        t0, h, n_steps, tr_at, tr_step = self._grid()  # external inputs are given exactly
+        t0, h, n_full, tr_at, tr_step, h_last = self._grid()  # external inputs are given exactly
         stats = RunStats(torn=list(self.schedule.torn), loops=self.schedule.loops, order=self.schedule.gs_order)
         stats.initial_loop_iterations = self._start_point(tr_at[0] if len(self.track_pos) else None)
         self.buf[self.table.iterations] = 1.0
@@ -256,14 +263,31 @@ class Master:
         self._log_point(t0, log_idx)
         wall0 = _time.perf_counter()
         try:
-            max_res = self._loop(t0, h, n_steps, tr_at, tr_step, inputs, tears, imp, log_idx, progress)
+            max_res = self._loop(t0, h, 0, n_full, tr_at, tr_step, inputs, tears, imp, log_idx, progress)
+            if h_last:
+                max_res = max(max_res, self._last_step(t0, h, n_full, h_last, tr_at, tr_step, inputs, tears, imp,
+                                                       log_idx))
         except SimulationStopped as e:
             e.energy_warnings = list(self.monitor.flagged) if self.monitor is not None else []
             raise
         finally:
             if self.monitor is not None:
                 stats.energy, stats.energy_warnings = self.monitor.summary(), self.monitor.flagged
-        return self._finish(stats, wall0, n_steps, h, max_res)
+        return self._finish(stats, wall0, n_full + bool(h_last), self.orch.stop_time - t0, max_res)
+
+    def _last_step(self, t0, h, n, h_last, tr_at, tr_step, inputs, tears, imp, log_idx) -> float:
+        """The step that lands on the stop time when the step size does not divide the run: the
+        same step with its prediction points at t_n + θ·h_last (the history is on the grid of h)."""
+        frac = h_last / h
+        short = inputs.reweighted(extrapolation_weights(self.order, self.theta * frac))
+        if imp is not None:
+            imp.reweight(extrapolation_weights(self.order, np.array([0.5 * frac]))[:, 0])
+        if self.monitor is not None:
+            self.monitor.start(h_last)
+        res = self._loop(t0, h, n, n + 1, tr_at, tr_step, short, tears, imp, log_idx, None, h_last)
+        if (n + 1) % self.orch.decimation:
+            self._log_point(self.t, log_idx)  # the stop time is always logged
+        return res
 
     def _energy_monitor(self) -> "EnergyMonitor | None":
         sp = self.plan.energy
@@ -288,10 +312,11 @@ class Master:
                       f"crossed it by t = {t:.6g} s, and growing (threshold {100 * self.orch.energy_warning:g} %); "
                       f"a smaller step_size or the implicit master will help", CouplingEnergyWarning, stacklevel=2)
 
-    def _loop(self, t0, h, n_steps, tr_at, tr_step, inputs: "_InputPredictor", tears: "_Tears | None",
-              imp: ImpedanceCoupling | None, log_idx, progress) -> float:
+    def _loop(self, t0, h, n_first, n_end, tr_at, tr_step, inputs: "_InputPredictor", tears: "_Tears | None",
+              imp: ImpedanceCoupling | None, log_idx, progress, hs=None) -> float:
         """The stepping loop, written out (it runs once per communication step): the inputs for the
-        step t → t + h, every instance's doStep, the evaluation at the new point.  Returns the
+        step t → t + h, every instance's doStep, the evaluation at the new point, for the steps
+        ``n_first`` to ``n_end`` − 1 of the grid (``hs``: their length when not h).  Returns the
         largest loop residual."""
         buf, xin, in_slots, steps, ops = self.buf, self.xin, self.in_slots, self.steps, self.ops_step
         ext, ext_pos = slice(self.table.external0, self.table.external0 + len(self.track_pos)), self.track_pos
@@ -304,7 +329,8 @@ class Master:
         evaluate, point_done, failed = self._evaluate, self._point_done, self._fmu_failed
         mon = self.monitor
         u0, max_res = rows[0], 0.0
-        for n in range(n_steps):
+        hs = h if hs is None else hs
+        for n in range(n_first, n_end):
             t = t0 + n * h
             if set_first:
                 r = n % 3
@@ -331,11 +357,11 @@ class Master:
                     xin[f_mid[0]] = buf[f_mid[1]] if order == 0 else 0.5 * (u0[f_mid[0]] + buf[f_mid[1]])
                 if set_first and sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
                     failed(comp, "fmi2SetReal")
-                if f_step(comp, t, h, 1) > 1:
+                if f_step(comp, t, hs, 1) > 1:
                     failed(comp, "fmi2DoStep")
                 if prelim is not None and f_get(comp, prelim[0], prelim[1], prelim[2]) > 1:
                     failed(comp, "fmi2GetReal")
-            t = t0 + (n + 1) * h
+            t = t0 + (n + 1) * h if hs == h else t + hs
             self.t = t
             if tr_at is not None:
                 buf[ext] = tr_at[n + 1]
@@ -349,7 +375,7 @@ class Master:
             if imp is not None:
                 imp.record(n + 1)
             if mon is not None:
-                mon.after_point(h)
+                mon.after_point(hs)
                 if n % 10 == 9:
                     mon.check(t)
             point_done(n, t, log_idx, progress)
@@ -361,6 +387,9 @@ class Master:
         # NaN or Inf anywhere makes the sum of squares non-finite; a run-away beyond 1e100 makes it huge
         if not buf.dot(buf) < 1e200:
             self._check_finite(t)
+        if self.stop.name is not None:  # SIGINT/SIGTERM: stop between steps, the log is finished
+            self._log_point(t, log_idx)
+            raise RunInterrupted(f"interrupted by {self.stop.name} at t = {t:.6g} s", self.stop.name)
         if (n + 1) % self.orch.decimation == 0:
             self._log_point(t, log_idx)
         if progress is not None and n % 1000 == 0:
@@ -371,27 +400,41 @@ class Master:
             self.logger.write(t, self.buf[:self.table.external0] if log_idx is None else self.buf[log_idx])
 
     @staticmethod
-    def _finish(stats: RunStats, wall0: float, n_steps: int, h: float, max_res: float) -> RunStats:
+    def _finish(stats: RunStats, wall0: float, n_steps: int, sim_time: float, max_res: float) -> RunStats:
         stats.wall_time = _time.perf_counter() - wall0
         stats.steps = n_steps
-        stats.sim_time = n_steps * h
+        stats.sim_time = sim_time
         stats.max_loop_residual = max_res
         return stats
 
     def _grid(self):
-        """(t0, h, number of steps, external inputs at the points, at each step's use point)."""
+        """(t0, h, whole steps, external inputs at the points, at each step's use point, h_last).
+
+        A step that does not divide the run is followed by a last step of h_last < h that lands
+        on the stop time (h_last = 0: none), unless an FMU cannot change its step size."""
         orch = self.orch
         t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
-        n_steps = int(math.floor((t1 - t0) / h + 1e-9))
-        if n_steps < 1:
+        n_full = int(math.floor((t1 - t0) / h + 1e-9))
+        if n_full < 1:
             raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
+        h_last = (t1 - t0) - n_full * h
+        h_last = h_last if h_last > 1e-9 * h else 0.0
+        if h_last:
+            fixed = [n for n, info in orch.fmus.items() if not info.can_vary_step]
+            if fixed:
+                raise CosimError(f"{orch.path}: stop_time: the run {t0:g}–{t1:g} s is not a whole number of steps "
+                                 f"of {h:g} s and {', '.join(fixed)} cannot change its step size "
+                                 f"(canHandleVariableCommunicationStepSize is false); expected a stop_time of "
+                                 f"{t0 + n_full * h:g} or {t0 + (n_full + 1) * h:g} s")
         tr_at = tr_step = None
         if len(self.track_pos):
-            grid = t0 + h * np.arange(n_steps + 1)
+            grid = t0 + h * np.arange(n_full + 1)
+            if h_last:
+                grid = np.append(grid, t1)
             tr_at = self.track.values(grid)
             mid = self.theta[self.track_pos] < 1.0
-            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * h), tr_at[1:])
-        return t0, h, n_steps, tr_at, tr_step
+            tr_step = np.where(mid, self.track.values(grid[:-1] + 0.5 * np.diff(grid)), tr_at[1:])
+        return t0, h, n_full, tr_at, tr_step, h_last
 
     def _start_point(self, track_values) -> int:
         """Consistent state at the start time: undriven inputs set once, track values, algebraic
@@ -478,6 +521,21 @@ class _InputPredictor:
         self.dense = [np.hstack([np.diag(self.wrot[r, j]) for j in range(3)]) for r in range(3)] \
             if nin <= 64 else None
         self.tmp = np.empty((3, nin))
+        self.W = W
+
+    def reweighted(self, W) -> "_InputPredictor":
+        """The same history with other weights (a step of another length)."""
+        other = object.__new__(_InputPredictor)
+        other.__dict__.update(self.__dict__)
+        nin = self.hist.shape[1]
+        other.wrot = np.empty((3, 3, nin))
+        for r in range(3):
+            other.wrot[r, r], other.wrot[r, (r - 1) % 3], other.wrot[r, (r - 2) % 3] = W[0], W[1], W[2]
+        other.dense = [np.hstack([np.diag(other.wrot[r, j]) for j in range(3)]) for r in range(3)] \
+            if self.dense is not None else None
+        other.tmp = np.empty((3, nin))
+        other.W = W
+        return other
 
 
 class _Tears:

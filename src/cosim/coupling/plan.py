@@ -30,9 +30,19 @@ SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections
 MASTER_SIGNALS = ("master.loop_residual", "master.iterations")
 
 
-def theta(name: str) -> float:
-    """Where in a step an input is used: forces and moments at mid-step, the rest at its end."""
-    return 0.5 if name.rsplit(".", 1)[-1] in ("F", "M") else 1.0
+FORCE_UNITS = ("N", "N.m", "Nm", "N*m", "kN", "kN.m")
+
+
+def theta(name: str, unit: str | None = None) -> float:
+    """Where in a step an input is used: forces and moments (port ``.F``/``.M`` or any input in
+    N or N·m, such as a body's ``F_ext``) at mid-step, the rest at its end."""
+    return 0.5 if name.rsplit(".", 1)[-1] in ("F", "M") or unit in FORCE_UNITS else 1.0
+
+
+def _unit(orch, full: str) -> str | None:
+    inst, _, var = full.partition(".")
+    v = orch.fmus[inst].variables.get(var) if inst in orch.fmus else None
+    return v.unit if v is not None else None
 
 
 @dataclass(frozen=True)
@@ -369,7 +379,7 @@ def build(orch, external_targets: list[str] = (), logging: bool = True) -> Plan:
             for n in table.variables[i][reg.driven - reg.start:reg.undriven - reg.start]
             if _discrete(orch, f"{i}.{n}", iface.sources) or _imp.body_force(orch, f"{i}.{n}")}
     steps, in_full = _step_ops(table, names, held)
-    theta_of = np.array([0.0 if f in held else theta(f) for f in in_full])  # θ = 0: held over the step
+    theta_of = np.array([0.0 if f in held else theta(f, _unit(orch, f)) for f in in_full])  # θ = 0: held
     skip = _gauss_seidel(orch, sched, table, iface, steps, theta_of, eval_ops) if orch.gauss_seidel else set()
     in_pos = {f: k for k, f in enumerate(in_full)}
     impedance = _imp.bind_slots(imp_spec, slot, in_pos) if imp_spec else None

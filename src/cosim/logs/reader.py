@@ -2,7 +2,10 @@
 
 Arrays are keyed by the original names (``body.top.z.a``); ``time`` [s].  A log
 without a summary (a run that died) is streamed record by record up to its last
-whole chunk.
+whole chunk.  Every chunk read is checked against its CRC: a damaged chunk is an
+error that names it, a truncated tail is a warning.  A log whose ``status`` says it
+is incomplete (stopped, interrupted, recovered) warns with its reason and last time
+(:class:`IncompleteLogWarning`).
 """
 from __future__ import annotations
 
@@ -14,6 +17,36 @@ import numpy as np
 
 from cosim.logs.writer import TOPIC
 
+
+class IncompleteLogWarning(UserWarning):
+    """The log does not hold a whole run: stopped, interrupted, killed or recovered."""
+
+
+@dataclass(frozen=True)
+class LogStatus:
+    """How the run of a log ended: ``complete``, why (``reason``) and its ``last_time`` [s]."""
+
+    complete: bool
+    reason: str
+    last_time: float | None = None
+
+    @classmethod
+    def of(cls, metadata: dict[str, dict], has_summary: bool, ending: str | None = None) -> "LogStatus":
+        st = metadata.get("status")
+        if st is not None:
+            last = json.loads(st.get("last_time", "null"))
+            if not has_summary:  # the status record is written last: it cannot be there without the summary
+                return cls(False, f"the file was cut short after {st.get('reason', '?')}", last)
+            return cls(st.get("complete") == "true", st.get("reason", ""), last)
+        if not has_summary:
+            return cls(False, f"{ending or 'the file has no summary'}: the run was killed ('cosim recover' "
+                              f"rewrites it whole)")
+        if "run" in metadata:  # written before logs carried a status: the run statistics mark a finished run
+            return cls(True, "finished")
+        if "cosim" not in metadata:  # not written by a cosim run: nothing says it is short
+            return cls(True, "")
+        return cls(False, "the run stopped before its end (no run statistics)")
+
 @dataclass
 class LogData:
     """Signals of one log: ``data["body.top.z.a"]`` → array, ``data.time`` → array [s]."""
@@ -23,6 +56,7 @@ class LogData:
     metadata: dict[str, dict] = field(default_factory=dict)
     attachments: dict[str, bytes] = field(default_factory=dict)
     complete: bool = True
+    status: LogStatus | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -56,7 +90,8 @@ def _row_dtype(names: list[str], keep: list[str]) -> np.dtype:
 class LogStream:
     """What :func:`stream` found before the first message: every signal name (``names``), the
     ones decoded (``keep``), metadata, attachments, and ``complete`` (False for a file without a
-    summary, a run that was killed).  Iterating it yields the batches."""
+    summary, a run that was killed, or a run that did not finish) and its ``status``.  Iterating
+    it yields the batches."""
 
     path: Path
     names: list[str]
@@ -65,13 +100,14 @@ class LogStream:
     attachments: dict[str, bytes]
     complete: bool
     chunks: object = None
+    status: LogStatus | None = None
 
     def __iter__(self):
         return self.chunks
 
 
 def stream(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False,
-           chunk_messages: int = 65536) -> LogStream:
+           chunk_messages: int = 65536, warn: bool = True) -> LogStream:
     """Read a cosim MCAP log in pieces: iterate the returned object for ``(t, {signal: array})``
     of at most ``chunk_messages`` messages each, in time order.
 
@@ -79,24 +115,50 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     by the chunk index), and of each message only ``time`` and the signals matching ``signals``
     (names or glob patterns) are decoded, through a structured dtype at their byte offsets, so
     the memory held is one batch of messages whatever the log's size.  A file without a summary
-    (a run that was killed) is streamed up to its last whole record."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-
+    (a run that was killed) is streamed up to its last whole record.  With ``warn`` an
+    incomplete log gives an :class:`IncompleteLogWarning`."""
     from cosim.errors import CosimError
 
     path = Path(path)
     if not path.exists():
         raise CosimError(f"log file {path} does not exist")
+    if path.is_dir():
+        raise CosimError(f"{path}: is a folder; expected an MCAP log file")
     start = None if t_range is None or t_range[0] is None else int(round(t_range[0] * 1e9))
     end = None if t_range is None or t_range[1] is None else int(round(t_range[1] * 1e9))
+    names, meta, atts, report = _summary(path, attachments)
+    has_summary = report is None
+    if names is None:
+        raise CosimError(f"{path}: not a cosim log (no {TOPIC} channel)")
+    status = LogStatus.of(meta, has_summary, None if has_summary else report.ending(path.name))
+    if warn and not status.complete:
+        import warnings
+
+        last = f"; last time {status.last_time:.6g} s" if status.last_time is not None else ""
+        warnings.warn(f"{path}: incomplete log: {status.reason}{last}", IncompleteLogWarning, stacklevel=2)
+    keep = _select(names, signals)
+    dtype = _row_dtype(names, keep)
+    log = LogStream(path, names, keep, meta, atts, status.complete, status=status)
+    raw = _messages_indexed(path, start, end) if has_summary else _messages_streamed(path, start, end)
+    log.chunks = _batches(raw, dtype, keep, chunk_messages)
+    return log
+
+
+def _summary(path: Path, attachments: bool):
+    """(names, metadata, attachments, report): from the summary when the file has one (report
+    None), else by walking the records (the :class:`~cosim.logs.records.ScanReport` says how
+    the file ends)."""
+    from mcap.reader import make_reader
+
+    from cosim.errors import CosimError
+
     names, meta, atts = None, {}, {}
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
             summary = reader.get_summary()
             if summary is None:
-                raise McapError("no summary")
+                raise ValueError("no summary")
             for ch in summary.channels.values():
                 if ch.topic == TOPIC:
                     names = json.loads(ch.metadata["signals"])
@@ -105,38 +167,38 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
             if attachments:
                 for a in reader.iter_attachments():
                     atts[a.name] = a.data
-            complete = True
-        except Exception:  # noqa: BLE001 - truncated or summary-less file: stream what is there
-            complete = False
-            names, meta, atts = _scan_records(path, attachments)
-    if names is None:
-        raise CosimError(f"{path}: not a cosim log (no {TOPIC} channel)")
-    keep = _select(names, signals)
-    dtype = _row_dtype(names, keep)
-    log = LogStream(path, names, keep, meta, atts, complete)
-    raw = _messages_indexed(path, start, end) if complete else _messages_streamed(path, start, end)
-    log.chunks = _batches(raw, dtype, keep, chunk_messages)
-    return log
+            return names, meta, atts, None
+        except Exception:  # noqa: BLE001 - mcap raises many types for a truncated file: walk the records
+            pass
+    try:
+        names, meta, atts, report = _scan_records(path, attachments)
+    except ValueError as e:
+        raise CosimError(f"{path}: {e}") from None
+    return names, meta, atts, report
 
 
 def _scan_records(path: Path, attachments: bool):
-    """Names, metadata and attachments of a summary-less file, read record by record."""
+    """Names, metadata, attachments and the scan report of a summary-less file."""
     from mcap.records import Attachment, Channel, Metadata
-    from mcap.stream_reader import StreamReader
 
-    names, meta, atts = None, {}, {}
-    with open(path, "rb") as f:
-        try:
-            for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
-                if isinstance(rec, Channel) and rec.topic == TOPIC and names is None:
-                    names = json.loads(rec.metadata["signals"])
-                elif isinstance(rec, Metadata):
-                    meta[rec.name] = dict(rec.metadata)
-                elif isinstance(rec, Attachment) and attachments:
-                    atts[rec.name] = rec.data
-        except Exception:  # noqa: BLE001 - stop at the truncation point
-            pass
-    return names, meta, atts
+    from cosim.logs.records import ScanReport, scan
+
+    names, meta, atts, report = None, {}, {}, ScanReport()
+    for rec in scan(path, report, messages=False):
+        if isinstance(rec, Channel) and rec.topic == TOPIC and names is None:
+            names = json.loads(rec.metadata["signals"])
+        elif isinstance(rec, Metadata):
+            meta[rec.name] = dict(rec.metadata)
+        elif isinstance(rec, Attachment) and attachments:
+            atts[rec.name] = rec.data
+    return names, meta, atts, report
+
+
+def _damaged(path: Path, offset: int):
+    from cosim.errors import CosimError
+
+    return CosimError(f"{path}: the chunk at byte {offset} is damaged (its data do not match its CRC); "
+                      f"'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
 
 
 def _messages_indexed(path: Path, start, end):
@@ -148,6 +210,8 @@ def _messages_indexed(path: Path, start, end):
     from mcap.data_stream import ReadDataStream
     from mcap.reader import make_reader
     from mcap.records import Chunk
+
+    from cosim.logs.records import DamagedChunk, chunk_data
 
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
@@ -165,21 +229,13 @@ def _messages_indexed(path: Path, start, end):
                 continue
             f.seek(ci.chunk_start_offset + 9)  # opcode and record length
             chunk = Chunk.read(ReadDataStream(f))
-            block = _chunk_payloads(_decompress(chunk), cid, size, start, end)
+            try:
+                data = chunk_data(chunk, ci.chunk_start_offset)
+            except DamagedChunk:
+                raise _damaged(path, ci.chunk_start_offset) from None
+            block = _chunk_payloads(data, cid, size, start, end)
             if block:
                 yield block
-
-
-def _decompress(chunk) -> bytes:
-    if chunk.compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(chunk.data)
-    if chunk.compression == "zstd":
-        import zstandard
-
-        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
-    return chunk.data
 
 
 _MESSAGE = 0x05  # MCAP opcode
@@ -217,20 +273,23 @@ def _chunk_payloads(data: bytes, cid: int, size: int, start, end) -> bytes:
 
 
 def _messages_streamed(path: Path, start, end):
+    """Payloads of the ``/cosim`` messages of a file walked record by record (to its last whole
+    record); a damaged chunk is an error."""
     from mcap.records import Channel, Message
-    from mcap.stream_reader import StreamReader
 
-    channel_id = None
-    with open(path, "rb") as f:
-        try:
-            for rec in StreamReader(f, skip_magic=False, validate_crcs=False).records:
-                if isinstance(rec, Channel) and rec.topic == TOPIC:
-                    channel_id = rec.id
-                elif isinstance(rec, Message) and rec.channel_id == channel_id:
-                    if (start is None or rec.log_time >= start) and (end is None or rec.log_time < end):
-                        yield rec.data
-        except Exception:  # noqa: BLE001 - stop at the truncation point
-            return
+    from cosim.logs.records import ScanReport, scan
+
+    channel_id, report = None, ScanReport()
+    for rec in scan(path, report):
+        if report.damaged:
+            raise _damaged(path, report.damaged[0])
+        if isinstance(rec, Channel) and rec.topic == TOPIC:
+            channel_id = rec.id
+        elif isinstance(rec, Message) and rec.channel_id == channel_id:
+            if (start is None or rec.log_time >= start) and (end is None or rec.log_time < end):
+                yield rec.data
+    if report.damaged:
+        raise _damaged(path, report.damaged[0])
 
 
 def _batches(raw, dtype: np.dtype, keep: list[str], n: int):
@@ -269,7 +328,7 @@ def time_span(path) -> tuple[float, float, int]:
     except Exception:  # noqa: BLE001 - fall back to streaming
         pass
     t0, t1, count = None, None, 0
-    for t, _ in stream(path, signals=[]):
+    for t, _ in stream(path, signals=[], warn=False):
         if t.size:
             t0 = float(t[0]) if t0 is None else t0
             t1, count = float(t[-1]), count + t.size
@@ -304,18 +363,20 @@ def units(metadata: dict, attachments: dict[str, bytes]) -> dict[str, str]:
     return out
 
 
-def read(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False) -> LogData:
+def read(path, signals=None, t_range: tuple[float, float] | None = None, attachments: bool = False,
+         warn: bool = True) -> LogData:
     """Read a cosim MCAP log into numpy arrays keyed ``<instance>.<variable>``.
 
     ``signals``: names or glob patterns to keep (default all); ``t_range``: (t0, t1) [s].
     Only the kept signals are decoded and held (see :func:`stream`).  A file without a summary
     (a run that was killed) is streamed up to its last whole chunk.
     """
-    log = stream(path, signals=signals, t_range=t_range, attachments=attachments)
+    log = stream(path, signals=signals, t_range=t_range, attachments=attachments, warn=warn)
     times, cols = [], {s: [] for s in log.keep}
     for t, sig in log:
         times.append(t)
         for s in log.keep:
             cols[s].append(sig[s])
     cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
-    return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete)
+    return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete,
+                   log.status)

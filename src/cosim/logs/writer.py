@@ -10,15 +10,24 @@ metadata, and the reader keys arrays by them.
 The orchestration, the track file and each FMU's modelDescription.xml are
 attached; metadata record ``cosim`` holds versions, FMU GUIDs and seeds.  Chunks
 are small and flushed as they fill, so a run that dies leaves a readable prefix.
+
+The log is written to ``<name>.partial`` beside the target, locked against a second run, and
+renamed onto the target when it is closed: an existing log is replaced only by a whole new one,
+and a run that fails before its first step leaves it untouched (:meth:`McapLog.discard`).  The
+metadata record ``status`` says whether the run completed, why it ended and its last time; a
+run that was killed leaves the ``.partial`` file, which ``cosim recover`` makes whole.
 """
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
+
+from cosim.errors import CosimError
 
 TOPIC = "/cosim"
 CDR_HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
@@ -56,14 +65,76 @@ def ros2msg_schema(groups: dict[str, list[str]]) -> tuple[str, dict[str, dict[st
     return "\n".join(top) + "\n" + "\n".join(sub) + "\n", fields
 
 
+def partial_path(path) -> Path:
+    """Where the log of ``path`` is written until it is closed."""
+    path = Path(path)
+    return path.with_name(path.name + ".partial")
+
+
+def _lock(fd: int) -> bool:
+    """An exclusive lock on the open partial file (released when the process ends, however)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock, the partial file's existence is the guard
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def open_partial(path: Path):
+    """The partial file of ``path`` opened for writing and locked; one line if that cannot be."""
+    part = partial_path(path)
+    if path.is_dir():
+        raise CosimError(f"{path}: is a folder; expected the name of an MCAP log file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(part, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise CosimError(f"{path}: cannot write the log: {e.strerror}") from None
+    if not _lock(fd):
+        os.close(fd)
+        raise CosimError(f"{path}: another run is writing this log ({part} is locked); choose another "
+                         f"output or wait for it to finish")
+    if os.fstat(fd).st_size > 0:
+        os.close(fd)
+        raise CosimError(f"{part} holds the log of a run that was killed: recover it with "
+                         f"'cosim recover {part} -o FIXED.mcap' or delete it, then run again")
+    return os.fdopen(fd, "wb")
+
+
+def remove_stale_partial(path) -> bool:
+    """Delete the partial file a killed run left for ``path`` (not one a live run holds); for a
+    batch, whose retry of a run replaces that run's killed attempt.  Returns whether one was."""
+    part = partial_path(path)
+    try:
+        fd = os.open(part, os.O_RDWR)
+    except FileNotFoundError:
+        return False
+    try:
+        if not _lock(fd):
+            return False
+        part.unlink()
+        return True
+    finally:
+        os.close(fd)
+
+
+def _strings(data: dict) -> dict[str, str]:
+    return {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in data.items()}
+
+
 class McapLog:
     """Writes one ``/cosim`` message per logged step from a float64 row."""
 
     def __init__(self, path, groups: dict[str, list[str]], metadata: dict, attachments: dict[str, bytes],
                  chunk_size: int = 256 * 1024):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb")
+        self.partial = partial_path(self.path)
+        self._f = open_partial(self.path)
+        self.last_time = None
         self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.LZ4)
         self._w.start(profile="ros2", library="cosim")
         schema, fields = ros2msg_schema(groups)
@@ -74,7 +145,7 @@ class McapLog:
             "signals": json.dumps(names), "fields": json.dumps(fields)})
         for name, data in attachments.items():
             self._w.add_attachment(0, 0, name, "application/octet-stream", data)
-        self._w.add_metadata("cosim", {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in metadata.items()})
+        self._w.add_metadata("cosim", _strings(metadata))
         self._f.flush()
         self.count = 0
 
@@ -84,12 +155,47 @@ class McapLog:
         self._w.add_message(self._ch, log_time=ns, data=CDR_HEADER + np.float64(t).tobytes() + values.tobytes(),
                             publish_time=ns, sequence=self.count)
         self.count += 1
+        self.last_time = t
 
     def add_metadata(self, name: str, data: dict) -> None:
-        self._w.add_metadata(name, {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in data.items()})
+        self._w.add_metadata(name, _strings(data))
 
-    def close(self) -> None:
-        if self._f is not None:
+    def close(self, complete: bool = True, reason: str = "finished") -> None:
+        """Finish the file with its ``status`` (complete or not, why, last time) and rename it onto
+        the target.  Idempotent."""
+        if self._f is None:
+            return
+        f, self._f = self._f, None
+        try:
+            self._w.add_metadata("status", _strings({"complete": complete, "reason": reason,
+                                                      "last_time": self.last_time, "messages": self.count}))
             self._w.finish()
-            self._f.close()
-            self._f = None
+            f.flush()
+            os.fsync(f.fileno())
+            os.replace(self.partial, self.path)  # while still locked
+        except OSError as e:
+            raise CosimError(f"{self.path}: finishing the log failed: {e.strerror}; what was written is "
+                             f"kept in {self.partial} ('cosim recover' makes it whole)") from None
+        finally:
+            f.close()
+
+    def abandon(self) -> None:
+        """Stop writing and keep the partial file as it is (the disk is full, say)."""
+        if self._f is None:
+            return
+        f, self._f = self._f, None
+        try:
+            f.close()
+        except OSError:
+            pass
+
+    def discard(self) -> None:
+        """Remove the partial file (a run that failed before its first step): the target is untouched."""
+        if self._f is None:
+            return
+        f, self._f = self._f, None
+        try:
+            self.partial.unlink()
+        except OSError:
+            pass
+        f.close()

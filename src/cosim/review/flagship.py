@@ -19,19 +19,26 @@ FLAGSHIP = [
 ]
 
 
+ALGORITHM = {"auto": "auto (Gauss-Seidel, impedance coupling)"}
+
+
 def flagship(out: Path, folder: Path) -> str:
     """Run the quarter-car orchestrations of the 001 and 004 papers and tabulate ride and road holding."""
     from cosim.run import simulate
 
-    rows, rms_of = [], {}
+    rows, rms_of, grids = [], {}, set()
     for label, name, sets, _ in FLAGSHIP:
         stem = name + ("_" + "_".join(x.split("=")[1] for x in sets) if sets else "")
         res = simulate(folder / f"{name}.json", output=out / f"{stem}.mcap", sets=sets)
+        o = res.orchestration
+        grids.add((o.stop_time - o.start_time, o.step_size, o.algorithm, o.extrapolation))
         d = read(res.log_path)
         rms_of[label] = analysis.rms(d["body.top.z.a"])
         rows.append((label, rms_of[label], analysis.peak(d["strut.deflection"]), analysis.rms(d["tyre.load"]),
                      PAPER_RMS.get(name) if not sets else None, res.log_path, res.stats))
-    lines = ["Quarter cars on a 0.1 m road step, 5 s, h = 1 ms, Gauss-Seidel with extrapolation order 2", "",
+    how = "; ".join(f"{T:g} s, h = {1e3 * h:g} ms, {ALGORITHM.get(a, a)} with extrapolation order {k}"
+                    for T, h, a, k in sorted(grids))
+    lines = [f"Quarter cars on a 0.1 m road step, {how}", "",
              f"{'run':30s} {'RMS body acc':>13s} {'change':>8s} {'paper 001':>10s} "
              f"{'peak defl.':>11s} {'RMS tyre load':>14s} {'µs/step':>8s}",
              f"{'':30s} {'[m/s²]':>13s} {'[%]':>8s} {'[m/s²]':>10s} {'[m]':>11s} {'[N]':>14s}"]

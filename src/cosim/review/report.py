@@ -51,7 +51,7 @@ def _meta_rows(label, d) -> list:
                           f"h = {alg.get('step_size', '')} s" if alg else ""],
             ["track", f"{track.get('file', '')} at {track.get('speed', '')} m/s" if track else "–"],
             ["messages", f"{t.size}, t = {t[0]:g}–{t[-1]:g} s" if t.size else "0"],
-            ["complete", "yes" if d.complete else "no (truncated log, read up to its last whole chunk)"],
+            ["complete", "yes" if d.complete else f"no ({d.status.reason if d.status else 'truncated log'})"],
             ["wall time", f"{float(run['wall_time_s']):.3g} s" if "wall_time_s" in run else "–"],
             ["versions", ", ".join(f"{k} {v}" for k, v in (get("versions") or {}).items())]]
 

@@ -26,19 +26,27 @@ def review(path, as_json: bool = False, signals=None, j1_signal: str = "body.top
     metrics = {}
     if j1_signal in data.signals:
         metrics["J1"] = {"value": analysis.j1(data[j1_signal]), "unit": "m/s2", "signal": j1_signal}
-    head = {"log": str(path), "complete": data.complete, "messages": int(t.size),
+    status = data.status
+    head = {"log": str(path), "complete": data.complete, "status": status.reason if status else "",
+            "last_time": status.last_time if status else None, "messages": int(t.size),
             "t_start": float(t[0]) if t.size else None, "t_end": float(t[-1]) if t.size else None,
             "channels": ["/cosim"], "metrics": metrics, "signals": rows}
     if as_json:
         return json.dumps(head, indent=2)
-    lines = [f"{path}: channel /cosim, {t.size} messages, t = {head['t_start']}–{head['t_end']} s"
-             + ("" if data.complete else " (incomplete log: read up to its last whole chunk)")]
+    span = f"t = {head['t_start']}–{head['t_end']} s" if t.size else "no messages"
+    lines = [f"{path}: channel /cosim, {t.size} messages, {span}"
+             + ("" if data.complete else f" (incomplete: {head['status']})")]
     if "J1" in metrics:
         lines.append(f"J1 (RMS body vertical acceleration, {j1_signal}): {metrics['J1']['value']:.6g} m/s²")
     lines.append(f"{'signal':34s} {'min':>12s} {'max':>12s} {'rms':>12s}")
     for r in rows:
-        lines.append(f"{r['signal']:34s} {r['min']:12.5g} {r['max']:12.5g} {r['rms']:12.5g}")
+        lines.append(f"{r['signal']:34s} {_num(r['min'])} {_num(r['max'])} {_num(r['rms'])}")
     return "\n".join(lines)
+
+
+def _num(v) -> str:
+    """A table cell: the number, or a dash for a signal without samples."""
+    return f"{v:12.5g}" if v is not None and np.isfinite(v) else f"{'–':>12s}"
 
 
 def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> str:

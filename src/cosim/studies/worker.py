@@ -59,6 +59,7 @@ def execute(payload: dict, attempt: int = 1) -> dict:
     """Run one payload in this process; return (and write) its result row."""
     from cosim import tracks as _track
     from cosim.errors import CosimError
+    from cosim.logs.writer import remove_stale_partial
     from cosim.run import simulate
 
     run_dir = Path(payload["run_dir"])
@@ -66,6 +67,7 @@ def execute(payload: dict, attempt: int = 1) -> dict:
     write_json_durably(run_dir / MARKER, {"pid": os.getpid(), "attempt": attempt, "started": time.time()})
     t0 = time.perf_counter()
     log_path = run_dir / "run.mcap"
+    remove_stale_partial(log_path)  # this run's attempt whose worker was killed: the retry replaces it
     metrics, error, status = {}, None, "ok"
     try:
         raw = dict(payload["orchestration"])
