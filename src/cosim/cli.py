@@ -219,6 +219,14 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_recover(args) -> int:
+    from cosim.logs import recover
+
+    res = recover.recover(args.log, args.output)
+    print(recover.format_result(res))
+    return 0
+
+
 def _cmd_flagship(args) -> int:
     from cosim.review import flagship
 
@@ -251,15 +259,49 @@ def _cmd_optimize(args) -> int:
 
 
 class _Parser(argparse.ArgumentParser):
-    """Usage mistakes in one line, like every other user error."""
+    """Usage mistakes in one line, like every other user error; option help shows the defaults."""
+
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*a, **kw)
 
     def error(self, message):
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(2)
 
 
+def _number(kind=float, low: float = 0.0, inclusive: bool = False):
+    """An argparse type: a finite ``kind`` above ``low`` (or at least ``low`` when inclusive)."""
+    def parse(text: str):
+        import math
+
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {'an integer' if kind is int else 'a number'}, "
+                                             f"got {text!r}") from None
+        if not math.isfinite(v) or v < low or (v == low and not inclusive):
+            raise argparse.ArgumentTypeError(f"expected a finite number {'>=' if inclusive else '>'} {low:g}, "
+                                             f"got {text}")
+        return v
+    parse.__name__ = "positive number" if kind is float else "integer"
+    return parse
+
+
+POSITIVE = _number()
+NON_NEGATIVE = _number(low=0.0, inclusive=True)
+COUNT = _number(int, 1, inclusive=True)
+
+
+def _version() -> str:
+    import cosim
+
+    return f"cosim {cosim.__version__}"
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="Co-simulation of vehicles with inerter suspensions")
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     b = sub.add_parser("build-fmus", help="build the built-in FMUs into the cache (only what is missing or stale)")
@@ -273,11 +315,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
     r.add_argument("--source", action="append", metavar="NAME=VALUE",
                    help="set a time source's value (0 switches it off)")
-    r.add_argument("--stop-time", type=float)
-    r.add_argument("--step-size", type=float)
-    r.add_argument("--algorithm", help="jacobi | gauss-seidel | implicit")
+    r.add_argument("--stop-time", type=float, help="end of the run [s] (default: the orchestration's)")
+    r.add_argument("--step-size", type=POSITIVE, help="communication step [s] (default: the orchestration's)")
+    r.add_argument("--algorithm", help="auto | jacobi | gauss-seidel | implicit (default: the orchestration's)")
     r.add_argument("--extrapolation", type=int, help="input extrapolation order 0, 1 or 2")
-    r.add_argument("--speed", type=float, help="forward speed [m/s] (overrides track.speed)")
+    r.add_argument("--speed", type=POSITIVE, help="forward speed [m/s] (overrides track.speed)")
     r.add_argument("--no-log", action="store_true", help="do not write a log (benchmarks)")
     r.add_argument("--json", action="store_true", help="machine-readable run statistics")
     r.add_argument("-q", "--quiet", action="store_true")
@@ -288,9 +330,9 @@ def parser() -> argparse.ArgumentParser:
     x.add_argument("-o", "--output", required=True, help="SSP file to write")
     x.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="override a parameter")
     x.add_argument("--source", action="append", metavar="NAME=VALUE", help="set a time source's value")
-    x.add_argument("--stop-time", type=float)
-    x.add_argument("--step-size", type=float)
-    x.add_argument("--algorithm", help="jacobi | gauss-seidel | implicit")
+    x.add_argument("--stop-time", type=float, help="end of the run [s]")
+    x.add_argument("--step-size", type=POSITIVE, help="communication step [s]")
+    x.add_argument("--algorithm", help="auto | jacobi | gauss-seidel | implicit")
     x.add_argument("--extrapolation", type=int, help="input extrapolation order 0, 1 or 2")
     x.set_defaults(func=_cmd_export_ssp)
 
@@ -300,29 +342,29 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("-o", "--output", required=True)
     t.add_argument("--height", type=float, default=0.1, help="step/bump height [m]")
     t.add_argument("--at", type=float, default=0.0, help="step/bump position [m]")
-    t.add_argument("--width", type=float, default=2.0, help="bump width [m]")
+    t.add_argument("--width", type=POSITIVE, default=2.0, help="bump width [m]")
     t.add_argument("--amplitude", type=float, default=0.02, help="sine amplitude [m]")
-    t.add_argument("--wavelength", type=float, default=10.0, help="sine wavelength [m]")
-    t.add_argument("--length", type=float, default=1000.0, help="track length [m]")
+    t.add_argument("--wavelength", type=POSITIVE, default=10.0, help="sine wavelength [m]")
+    t.add_argument("--length", type=POSITIVE, default=1000.0, help="track length [m]")
     t.add_argument("--class", dest="road_class", default="C", help="ISO 8608 class A..H")
-    t.add_argument("--G", type=float, help="Gd(n0) [m^3] at n0 = 0.1 cycle/m (overrides --class)")
-    t.add_argument("--speed", type=float, default=20.0, help="speed [m/s], with --duration sets the length")
-    t.add_argument("--duration", type=float, help="run duration [s] the track must cover at --speed")
-    t.add_argument("--ds", type=float, default=0.05, help="sample spacing [m]")
-    t.add_argument("--n-min", type=float, default=0.011, help="lowest spatial frequency [cycle/m]")
-    t.add_argument("--n-max", type=float, default=2.83, help="highest spatial frequency [cycle/m]")
-    t.add_argument("--waviness", type=float, default=2.0, help="ISO 8608 exponent w")
+    t.add_argument("--G", type=POSITIVE, help="Gd(n0) [m^3] at n0 = 0.1 cycle/m (overrides --class)")
+    t.add_argument("--speed", type=POSITIVE, default=20.0, help="speed [m/s], with --duration sets the length")
+    t.add_argument("--duration", type=POSITIVE, help="run duration [s] the track must cover at --speed")
+    t.add_argument("--ds", type=POSITIVE, default=0.05, help="sample spacing [m]")
+    t.add_argument("--n-min", type=POSITIVE, default=0.011, help="lowest spatial frequency [cycle/m]")
+    t.add_argument("--n-max", type=POSITIVE, default=2.83, help="highest spatial frequency [cycle/m]")
+    t.add_argument("--waviness", type=POSITIVE, default=2.0, help="ISO 8608 exponent w")
     t.add_argument("--seed", type=int, default=1)
     t.add_argument("--level", help="rail: FRA class 1-6 (default 6) or German 'low'/'high' interference")
-    t.add_argument("--min-wavelength", type=float, default=3.0, help="rail irregularities: shortest [m]")
-    t.add_argument("--max-wavelength", type=float, default=120.0, help="rail irregularities: longest [m]")
-    t.add_argument("--radius", type=float, default=200.0, help="curve/kink radius [m]")
+    t.add_argument("--min-wavelength", type=POSITIVE, default=3.0, help="rail irregularities: shortest [m]")
+    t.add_argument("--max-wavelength", type=POSITIVE, default=120.0, help="rail irregularities: longest [m]")
+    t.add_argument("--radius", type=POSITIVE, default=200.0, help="curve/kink radius [m]")
     t.add_argument("--cant", type=float, default=0.0, help="cant [m] (curve default 0.1 m in 003)")
     t.add_argument("--curvature", type=float, default=0.0, help="fra/german: constant curvature [1/m]")
-    t.add_argument("--transition", type=float, default=40.0, help="curve: transition length [m]")
-    t.add_argument("--lead", type=float, default=100.0, help="curve: straight before the transition [m]")
-    t.add_argument("--curve-length", type=float, default=100.0, help="curve: steady curve after it [m]")
-    t.add_argument("--span", type=float, default=6.0, help="kink: total span [m]")
+    t.add_argument("--transition", type=POSITIVE, default=40.0, help="curve: transition length [m]")
+    t.add_argument("--lead", type=NON_NEGATIVE, default=100.0, help="curve: straight before the transition [m]")
+    t.add_argument("--curve-length", type=POSITIVE, default=100.0, help="curve: steady curve after it [m]")
+    t.add_argument("--span", type=POSITIVE, default=6.0, help="kink: total span [m]")
     t.add_argument("--direction", choices=["left", "right"], default="right", help="curve/kink direction")
     t.add_argument("--description")
     t.set_defaults(func=_cmd_track)
@@ -331,28 +373,29 @@ def parser() -> argparse.ArgumentParser:
                                        "four-axle (003), restrained-wheelset")
     w.add_argument("kind", choices=["train", "four-axle", "restrained-wheelset"])
     w.add_argument("-o", "--output", required=True)
-    w.add_argument("--cars", type=int, default=1, help="train: number of cars")
+    w.add_argument("--cars", type=COUNT, default=1, help="train: number of cars")
     w.add_argument("--layout", help="train: S1, S2, MS1; four-axle: S1, S1_a, S1_b, S2, S3, S4")
     w.add_argument("--conicity", type=float, default=0.5, help="four-axle: wheel conicity")
-    w.add_argument("--speed", type=float, help="forward speed [m/s]")
+    w.add_argument("--speed", type=POSITIVE, help="forward speed [m/s] (default: the paper's)")
     w.add_argument("--track", help="track CSV (relative to the output file); default: ideal straight track")
-    w.add_argument("--stop-time", type=float)
+    w.add_argument("--stop-time", type=POSITIVE, help="run length [s] (default: the track's run length)")
     w.set_defaults(func=_cmd_vehicle)
 
     q = sub.add_parser("critical-speed", help="time-domain critical speed: disturb a wheelset, bisect over speed")
     q.add_argument("orchestration")
-    q.add_argument("--min", type=float, default=10.0, help="lowest speed [m/s]")
-    q.add_argument("--max", type=float, default=150.0, help="highest speed [m/s]")
-    q.add_argument("--points", type=int, default=6, help="coarse grid of speeds before narrowing")
-    q.add_argument("--tolerance", type=float, default=0.005, help="relative bracket width to stop at")
-    q.add_argument("--workers", type=int, help="parallel processes (default: CPUs, at most 4)")
+    q.add_argument("--min", type=POSITIVE, default=10.0, help="lowest speed [m/s]")
+    q.add_argument("--max", type=POSITIVE, default=150.0, help="highest speed [m/s]")
+    q.add_argument("--points", type=_number(int, 2, inclusive=True), default=6,
+                   help="coarse grid of speeds before narrowing")
+    q.add_argument("--tolerance", type=POSITIVE, default=0.005, help="relative bracket width to stop at")
+    q.add_argument("--workers", type=COUNT, help="parallel processes (default: CPUs, at most 4)")
     q.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE")
     q.add_argument("--disturb", metavar="INSTANCE.PARAM=VALUE", help="initial disturbance (default: first "
                    "wheelset y0=0.003)")
     q.add_argument("--signal", action="append", help="signal whose oscillation is analysed (repeatable; "
                    "default: every wheelset's cog.y.x and cog.yaw.x)")
-    q.add_argument("--stop-time", type=float, help="length of each trial [s]")
-    q.add_argument("--step-size", type=float)
+    q.add_argument("--stop-time", type=POSITIVE, help="length of each trial [s]")
+    q.add_argument("--step-size", type=POSITIVE, help="communication step [s] (default: the orchestration's)")
     q.add_argument("--json", action="store_true")
     q.add_argument("-q", "--quiet", action="store_true")
     q.set_defaults(func=_cmd_critical_speed)
@@ -377,7 +420,7 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("log")
     m.add_argument("--signals", nargs="+", required=True, help="signals (or glob patterns), e.g. '*.top.z.v'")
     m.add_argument("--start", type=float, default=None, help="use the response from this time on [s]")
-    m.add_argument("--levels", type=int, default=4, help="sampling-rate levels (each decimates by 8)")
+    m.add_argument("--levels", type=COUNT, default=4, help="sampling-rate levels (each decimates by 8)")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=_cmd_modes)
 
@@ -388,7 +431,7 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("--strut", default="strut", help="instance whose admittance is compared")
     d.add_argument("--fit", choices=["kcb", "none"], default="kcb", help="fit a parallel k, c, b (or none)")
     d.add_argument("--band", nargs=2, type=float, metavar=("F0", "F1"), help="frequency band [Hz]")
-    d.add_argument("--segment", type=float, help="Welch segment [s] (default: the whole record, no window)")
+    d.add_argument("--segment", type=POSITIVE, help="Welch segment [s] (default: the whole record, no window)")
     d.add_argument("--plot", help="Bode plot file (PNG or SVG; default LOG_bode.png)")
     d.add_argument("--admittance", help="compare with this k/c/b network instead of the strut's own, "
                                         "e.g. 'k || c || b; k=30940, c=2000, b=115.31'")
@@ -423,7 +466,7 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", required=True, help="plot file, .png or .svg")
     pl.add_argument("--start", type=float)
     pl.add_argument("--end", type=float)
-    pl.add_argument("--segment", type=float, help="Welch segment [s] for psd/frf")
+    pl.add_argument("--segment", type=POSITIVE, help="Welch segment [s] for psd/frf")
     pl.set_defaults(func=_cmd_plot)
 
     rp = sub.add_parser("report", help="one self-contained HTML page: metadata, metrics, comparison, plots")
@@ -434,6 +477,12 @@ def parser() -> argparse.ArgumentParser:
                     help="metric specs as for cosim metrics (default: the metrics that apply)")
     rp.set_defaults(func=_cmd_report)
 
+    rc = sub.add_parser("recover", help="rewrite a log cut short (a killed run's LOG.partial) as a whole, "
+                                        "indexed MCAP with every whole chunk's messages")
+    rc.add_argument("log", help="the truncated log (out/NAME.mcap.partial after a killed run)")
+    rc.add_argument("-o", "--output", required=True, help="the recovered MCAP file (must not exist)")
+    rc.set_defaults(func=_cmd_recover)
+
     f = sub.add_parser("flagship", help="run the four quarter-car orchestrations and print their comparison")
     f.add_argument("--out", default="out", help="folder for the MCAP logs")
     f.add_argument("--orchestrations", default="orchestrations")
@@ -443,11 +492,12 @@ def parser() -> argparse.ArgumentParser:
         s = sub.add_parser(name, help=helptext)
         s.add_argument("batch" if name == "batch" else "opt", metavar=f"{name.upper()}.json")
         s.add_argument("-o", "--out", help="output folder (default out/<file name>)")
-        s.add_argument("-j", "--workers", type=int, default=2, help="local worker processes (default 2)")
+        s.add_argument("-j", "--workers", type=COUNT, default=2, help="local worker processes")
         s.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
         s.add_argument("--no-progress", action="store_true", help="no progress bar")
         if name == "batch":
-            s.add_argument("--retries", type=int, default=1, help="retries of a run whose worker died (default 1)")
+            s.add_argument("--retries", type=_number(int, 0, inclusive=True), default=1,
+                           help="retries of a run whose worker died")
             s.add_argument("--dry-run", action="store_true", help="list the runs and their keys, run nothing")
             s.set_defaults(func=_cmd_batch)
         else:
@@ -466,8 +516,11 @@ def entry() -> None:
     import os
 
     code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, OSError):
+            code = code or 2
     os._exit(code)
 
 
@@ -476,19 +529,66 @@ def _warning_line(message, category, filename, lineno, line=None) -> str:
     return f"cosim: warning: {message}\n"
 
 
+def _drop_stdout() -> None:
+    """After a closed pipe: send what is still buffered for stdout nowhere (no second error at exit)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def _line(e: Exception) -> str:
+    """An error's text on one line (a user's value may hold a line break)."""
+    return " ".join(str(e).split("\n")).strip()
+
+
+def _os_error_line(e: OSError) -> str:
+    """An environment fault (permissions, a full disk, a missing folder) as one line."""
+    import errno
+
+    what = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded"}.get(
+        e.errno, e.strerror or str(e))
+    name = f"{e.filename}: " if e.filename else ""
+    return f"cosim: error: {name}{what}"
+
+
 def main(argv=None) -> int:
+    """Run the command line; returns the exit code (0 ok, 1 a failed study or a bug, 2 a mistake
+    in the input or the environment, 3 a run that stopped early, 130/143 interrupted)."""
     import warnings
+
+    from cosim.errors import RunInterrupted
 
     warnings.formatwarning = _warning_line
     args = parser().parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as e:
+        print(f"cosim: {_line(e)}", file=sys.stderr)
+        return 143 if e.signal_name == "SIGTERM" else 130
     except SimulationStopped as e:
-        print(f"cosim: run stopped: {e}", file=sys.stderr)
+        print(f"cosim: run stopped: {_line(e)}", file=sys.stderr)
         return 3
     except CosimError as e:
-        print(f"cosim: error: {e}", file=sys.stderr)
+        print(f"cosim: error: {_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        _drop_stdout()
+        print("cosim: error: the output pipe was closed before cosim had written everything", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(_os_error_line(e), file=sys.stderr)
+        return 2
+    except Exception:  # noqa: BLE001 - anything else is cosim's own bug: say so under the traceback
+        import traceback
+
+        traceback.print_exc()
+        print(f"cosim: this is a bug in cosim {_version().split()[-1]}, not in your input; please report it with "
+              f"the command line and the traceback above", file=sys.stderr)
+        return 1

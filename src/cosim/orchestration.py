@@ -9,6 +9,7 @@ import copy
 import fnmatch
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
@@ -17,6 +18,7 @@ import jsonschema
 
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
+from cosim.files import read_text
 from cosim.fmi.model import FmuInfo
 
 ALGORITHMS = ("auto", "jacobi", "gauss-seidel", "implicit")
@@ -87,9 +89,16 @@ def _schema() -> dict:
 
 
 def json_path(parts) -> str:
+    """``instances.body.parameters.m``, ``connections[3].to``; a key that is not a plain name is
+    quoted (``instances["a b"]``), so the path stays one line."""
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        if isinstance(p, int):
+            out += f"[{p}]"
+        elif re.fullmatch(r"[A-Za-z0-9_*?.\-]+", str(p)):
+            out += f".{p}" if out else str(p)
+        else:
+            out += f"[{json.dumps(str(p))}]"
     return out or "(top level)"
 
 
@@ -146,10 +155,9 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     ``raw``: the orchestration as a dict already read from ``path`` (e.g. an SSP archive's)."""
     path = Path(path)
     if raw is None:
-        if not path.exists():
-            raise CosimError(f"orchestration file {path} does not exist")
+        text = read_text(path, "orchestration file")
         try:
-            raw = json.loads(path.read_text())
+            raw = json.loads(text)
         except json.JSONDecodeError as e:
             raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     raw = copy.deepcopy(raw)
@@ -207,6 +215,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
         raise CosimError(f"{path}: step_size: expected a step > 0 s, got {h}")
     if stop <= start:
         raise CosimError(f"{path}: stop_time: expected a stop time after start_time {start} s, got {stop}")
+    if h > (stop - start) * (1 + 1e-9):
+        raise CosimError(f"{path}: step_size: {h:g} s is longer than the run {start:g}–{stop:g} s")
     log = raw.get("log", {})
     orch = Orchestration(path=path, raw=raw, instances=raw["instances"], start_time=start, stop_time=stop,
                          step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),

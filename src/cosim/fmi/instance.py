@@ -11,43 +11,17 @@ from __future__ import annotations
 
 import ctypes
 import re
-import zipfile
-from pathlib import Path, PurePosixPath
 
 import numpy as np
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
 
 from cosim.errors import CosimError
+from cosim.fmi.extract import extracted
 from cosim.fmi.model import FmuInfo
 
-_EXTRACTED: dict[Path, Path] = {}
 # live instances by instance name: pythonfmu calls the logger of the instance created last for every
 # instance of the process, and passes the sending instance's name, so messages are routed by it
 _LIVE: dict[str, "FmuInstance"] = {}
-
-
-def safe_extract(fmu: Path, dest: Path) -> Path:
-    """Unzip ``fmu`` into ``dest``, refusing members whose paths escape ``dest``."""
-    dest = dest.resolve()
-    with zipfile.ZipFile(fmu) as z:
-        for name in z.namelist():
-            p = PurePosixPath(name.replace("\\", "/"))
-            target = (dest / p).resolve()
-            if p.is_absolute() or ":" in name or not str(target).startswith(str(dest)):
-                raise CosimError(f"{fmu}: archive member {name!r} would be written outside the extraction folder")
-        z.extractall(dest)
-    return dest
-
-
-def extracted(fmu: Path) -> Path:
-    """Extraction folder of ``fmu`` (once per process and FMU file)."""
-    import tempfile
-
-    fmu = Path(fmu).resolve()
-    if fmu not in _EXTRACTED:
-        _EXTRACTED[fmu] = safe_extract(fmu, Path(tempfile.mkdtemp(prefix=f"cosim_{fmu.stem[:20]}_")))
-    return _EXTRACTED[fmu]
-
 
 
 class FmuInstance:

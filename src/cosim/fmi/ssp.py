@@ -34,7 +34,7 @@ connector of a component must be connected, as fmpy requires); parameters
 in the SSV are declared as ``parameter`` connectors.
 
 ``load`` reads an ``.ssp`` back into an :class:`~cosim.orchestration.Orchestration`
-(FMUs extracted safely into a temporary folder), so ``cosim run SYSTEM.ssp``
+(extracted safely, once per archive content: :mod:`cosim.fmi.extract`), so ``cosim run SYSTEM.ssp``
 takes the same options as a JSON run.  Any SSP 1.0 system of FMI 2.0
 co-simulation FMUs with one-to-one connections imports; one without the
 cosim annotation runs with the default algorithm (auto), extrapolation 1 and the step size
@@ -43,7 +43,6 @@ cosim annotation runs with the default algorithm (auto), extrapolation 1 and the
 from __future__ import annotations
 
 import json
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -53,7 +52,7 @@ from cosim import orchestration as _orch
 from cosim.coupling.impedance import body_force
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
-from cosim.fmi.instance import safe_extract
+from cosim.fmi.extract import extracted
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -258,7 +257,7 @@ def to_raw(path) -> tuple[dict, Path]:
             raise CosimError(f"{ssd}: expected an SSP 1.0 SystemStructureDescription with a System")
         if system.find("ssd:Elements/ssd:System", NS) is not None:
             raise CosimError(f"{ssd}: System {system.get('name')!r}: nested systems are not supported")
-        dest = safe_extract(path, Path(tempfile.mkdtemp(prefix=f"cosim_ssp_{path.stem[:20]}_")))
+        dest = extracted(path)
 
         instances = {}
         for c in system.findall("ssd:Elements/ssd:Component", NS):

@@ -92,12 +92,21 @@ def grid_values(spec, where: str) -> list:
             raise CosimError(f"{where}: expected at least one value")
         return spec
     if isinstance(spec, dict) and {"from", "to"} <= set(spec) and set(spec) <= {"from", "to", "num", "step"}:
-        a, b = float(spec["from"]), float(spec["to"])
+        try:
+            a, b = float(spec["from"]), float(spec["to"])
+            step = float(spec.get("step", 0.0))
+        except (TypeError, ValueError):
+            raise CosimError(f"{where}: \"from\", \"to\" and \"step\" must be numbers, got {spec!r}") from None
         if "num" in spec:
-            return [float(v) for v in np.linspace(a, b, int(spec["num"]))]
-        if "step" in spec and float(spec["step"]) > 0:
-            n = int(np.floor((b - a) / float(spec["step"]) + 1e-9)) + 1
-            return [float(a + i * float(spec["step"])) for i in range(n)]
+            num = spec["num"]
+            if not isinstance(num, int) or isinstance(num, bool) or num < 1:
+                raise CosimError(f"{where}.num: expected a whole number of values >= 1, got {num!r}")
+            return [float(v) for v in np.linspace(a, b, num)]
+        if "step" in spec and step > 0 and np.isfinite([a, b, step]).all():
+            if b < a:
+                raise CosimError(f"{where}: \"to\" {b:g} is below \"from\" {a:g}: the axis would be empty")
+            n = int(np.floor((b - a) / step + 1e-9)) + 1
+            return [float(a + i * step) for i in range(n)]
     raise CosimError(f"{where}: expected a list of values or {{\"from\", \"to\", \"num\" or \"step\" > 0}}, "
                      f"got {spec!r}")
 
@@ -183,6 +192,8 @@ def load(path) -> Batch:
     for (case, cset), point, sample, seed in itertools.product(case_list, grid_points, samples, seeds):
         values = {**common, **cset, **point, **sample}
         runs.append(plan.make_run(len(runs), case, values, seed, base_raw, track_spec, seed_parameter, str(path)))
+    if not runs:
+        raise CosimError(f"{path}: the batch has no runs (an empty grid, sample or case list)")
     vkeys = [k for k in keys if any(k in r.values for r in runs)]
     derived = spec.get("derived", {})
     if not isinstance(derived, dict):

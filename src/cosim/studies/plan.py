@@ -23,6 +23,7 @@ import cosim
 from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
+from cosim.files import read_text
 
 TOP_LEVEL = ("start_time", "stop_time", "step_size", "algorithm", "track", "log", "sources", "description")
 TRACK_KEYS = {"kind", "class", "G", "ds", "n_min", "n_max", "waviness", "seed"}
@@ -55,10 +56,9 @@ class Run:
 
 def read_json(path: Path, what: str) -> dict:
     """A study file as a dict, or a one-line error naming it."""
-    if not path.exists():
-        raise CosimError(f"{what} file {path} does not exist")
+    text = read_text(path, f"{what} file")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(text)
     except json.JSONDecodeError as e:
         raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     if not isinstance(data, dict):

@@ -274,17 +274,21 @@ class DaskRunner:
         client = self.scheduler if isinstance(self.scheduler, Client) else Client(self.scheduler)
         own = client is not self.scheduler
         try:
-            futures = client.map(run_isolated, payloads, retries=self.retries, pure=False,
-                                 key=[f"cosim-run-{p['run']}-{os.getpid()}-{i}" for i, p in enumerate(payloads)])
-            index = {f.key: i for i, f in enumerate(futures)}
+            keys = [f"cosim-run-{p['run']}-{os.getpid()}-{i}" for i, p in enumerate(payloads)]
+            index = {k: i for i, k in enumerate(keys)}
+            # only the as_completed queue holds the futures: each is released as its row is taken,
+            # so a worker lost later costs only the runs it holds, never finished ones again
+            pending = as_completed(client.map(run_isolated, payloads, retries=self.retries, pure=False, key=keys))
             rows: list[dict | None] = [None] * len(payloads)
-            for fut in as_completed(futures):
+            for fut in pending:
                 i = index[fut.key]
                 try:
                     row = fut.result()
                 except Exception as e:  # the Dask worker itself was lost too often, or similar
                     row = row_of(payloads[i], "failed", f"dask: {type(e).__name__}: {e}", {}, None,
                                  self.retries + 1, None)
+                fut.release()
+                del fut
                 run_dir = Path(payloads[i]["run_dir"])
                 run_dir.mkdir(parents=True, exist_ok=True)
                 write_json_durably(run_dir / RESULT, row)

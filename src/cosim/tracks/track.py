@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import CosimError
+from cosim.files import read_text
 
 # ISO 8608 Gd(n0) class means at n0 = 0.1 cycle/m [m³] (the 001 paper's Table 1 quotes 4x smaller values)
 ISO8608_CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
@@ -97,36 +98,34 @@ COLUMN_UNITS = {"distance": ("m",), "z": ("m", "mm"), "y": ("m", "mm"), "cl": ("
 def read(path) -> Track:
     """Read a track CSV; errors name the file, the row (file line) and the column."""
     path = Path(path)
-    if not path.exists():
-        raise CosimError(f"track file {path} does not exist")
+    text = read_text(path, "track file")
     meta, header, rows, lines = {}, None, [], []
-    with open(path) as f:
-        for lineno, line in enumerate(f, 1):
-            line = line.strip()
-            if not line:
-                continue
-            if line.startswith("#"):
-                if ":" in line:
-                    k, v = line[1:].split(":", 1)
-                    meta[k.strip()] = v.strip()
-                continue
-            if header is None:
-                header = [h.strip() for h in line.split(",")]
-                header_line = lineno
-                continue
-            cells = line.split(",")
-            if len(cells) != len(header):
-                raise CosimError(f"{path}: row {lineno}: expected {len(header)} values "
-                                 f"({', '.join(header)}), got {len(cells)}")
-            row = []
-            for j, x in enumerate(cells):
-                try:
-                    row.append(float(x))
-                except ValueError:
-                    raise CosimError(f"{path}: row {lineno}, column {header[j]!r}: expected a number, "
-                                     f"got {x.strip()[:30]!r}") from None
-            rows.append(row)
-            lines.append(lineno)
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            if ":" in line:
+                k, v = line[1:].split(":", 1)
+                meta[k.strip()] = v.strip()
+            continue
+        if header is None:
+            header = [h.strip() for h in line.split(",")]
+            header_line = lineno
+            continue
+        cells = line.split(",")
+        if len(cells) != len(header):
+            raise CosimError(f"{path}: row {lineno}: expected {len(header)} values "
+                             f"({', '.join(header)}), got {len(cells)}")
+        row = []
+        for j, x in enumerate(cells):
+            try:
+                row.append(float(x))
+            except ValueError:
+                raise CosimError(f"{path}: row {lineno}, column {header[j]!r}: expected a number, "
+                                 f"got {x.strip()[:30]!r}") from None
+        rows.append(row)
+        lines.append(lineno)
     if header is None or len(rows) < 2:
         raise CosimError(f"{path}: expected a header 'distance [m],z [m],...' and at least two rows")
     names, units, factors = [], {}, []

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from cosim.errors import CosimError
 from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the FMUs' own kernel
 from cosim.fmu_sources.cosim_kernel.network import NetworkForce
 
@@ -164,7 +165,7 @@ def _suspension_002(layout: str):
         if layout == "S2":
             c, b = S2_TABLE4[loc]
             return "S2", {"k": K, "c": c, "b": b}
-        raise ValueError(f"layout {layout!r}: expected S1, S2 or MS1")
+        raise CosimError(f"--layout {layout!r}: expected S1, S2 or MS1")
 
     def make(level: str) -> dict:
         if layout == "MS1":
@@ -182,7 +183,7 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
               stop_time: float = 4.0, step_size: float = 2e-3) -> dict:
     """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers."""
     if cars < 1:
-        raise ValueError("cars must be >= 1")
+        raise CosimError(f"--cars {cars}: expected at least 1 car")
     geo = {"Lc": LC_002, "L1": T2["L1"]}
     bodies = {"body": {"m": T2["m_c"], "Ixx": T2["I_cx"], "Iyy": T2["I_cy"], "Izz": T2["I_cz"], "Lc": LC_002,
                        "b2": T2["b2"], "hcs": T2["h_S"] - T2["h_T"], "Le": LE_002,
@@ -262,7 +263,7 @@ def four_axle_003(layout: str = "S1", conicity: float = 0.5, speed: float = 33.5
                   stop_time: float | None = None, step_size: float = 1e-3) -> dict:
     """The 003 paper's four-axle passenger vehicle with primary lateral layout ``layout``."""
     if layout not in LAYOUTS_003:
-        raise ValueError(f"layout {layout!r}: expected one of {', '.join(LAYOUTS_003)}")
+        raise CosimError(f"--layout {layout!r}: expected one of {', '.join(LAYOUTS_003)}")
     M = MANCHESTER
     k1y, k2y, c_by, b_by, pys = LAYOUTS_003[layout]
     k_bx = pys / (2 * M["b"] ** 2) - BUSH_003["K_sx"]
