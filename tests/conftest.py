@@ -8,6 +8,7 @@ import pytest
 
 _CACHE = tempfile.mkdtemp(prefix="cosim_test_fmus_")
 os.environ["COSIM_FMU_CACHE"] = _CACHE
+os.environ["COSIM_EXTRACT_CACHE"] = os.path.join(_CACHE, "extracted")  # removed with the session's FMUs
 
 ROOT = Path(__file__).resolve().parents[1]
 ORCH = ROOT / "orchestrations"
@@ -50,6 +51,9 @@ def pytest_unconfigure(config):
     """End without interpreter teardown once pytest has reported (see cosim.cli.entry: the
     pythonfmu library's static state can corrupt the heap when destroyed after finalisation)."""
     if "status" in _exit:
+        import shutil
+
+        shutil.rmtree(_CACHE, ignore_errors=True)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_exit["status"])

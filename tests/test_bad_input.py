@@ -84,7 +84,7 @@ def test_unknown_set_target(tmp_path, built_fmus):
 
 def test_negative_step_on_command_line(tmp_path, built_fmus):
     line = run_err(tmp_path, write(tmp_path, BASE), "--step-size=-1e-3")
-    assert "step_size" in line
+    assert "--step-size" in line and "> 0" in line
 
 
 def test_missing_orchestration_file(tmp_path):
@@ -100,8 +100,10 @@ def test_non_finite_signal_stops_run_and_keeps_log(tmp_path, built_fmus):
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert "became" in r.stderr and "at t =" in r.stderr
     first = r.stderr.split("signal ")[1].split(" became")[0]
-    log = read(out)
-    assert log.complete and log.time.size >= 2
+    with pytest.warns(UserWarning, match="incomplete log: stopped: signal"):
+        log = read(out)
+    assert not log.complete and log.time.size >= 2  # a whole file, marked as a run that did not finish
+    assert log.status.reason.startswith("stopped: signal") and log.status.last_time == pytest.approx(log.time[-1])
     t_stop = float(r.stderr.split("at t = ")[1].split(" s")[0])
     assert log.time[-1] == pytest.approx(t_stop)
     # up to the last step every logged value is finite and bounded; the named signal ran away at the end

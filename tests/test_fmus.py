@@ -157,7 +157,7 @@ def test_extraction_refuses_paths_that_escape(tmp_path):
     import zipfile
 
     from cosim.errors import CosimError
-    from cosim.fmi.instance import safe_extract
+    from cosim.fmi.extract import safe_extract
 
     bad = tmp_path / "evil.fmu"
     with zipfile.ZipFile(bad, "w") as z:

@@ -37,7 +37,7 @@ def test_explicit_jacobi_diverges_on_A2_and_the_energy_monitor_names_it_first(tm
     t_stop = float(line.split("at t = ")[1].split(" s")[0])
     assert t_warn < t_stop
     log = read(out)
-    assert log.complete and log.time[-1] < 0.5  # stopped early, log readable up to there
+    assert not log.complete and log.status.reason.startswith("stopped: ") and log.time[-1] < 0.5  # readable
     assert np.all(np.isfinite(log["body.top.z.x"][log.time <= t_warn]))
     assert "% of the energy that crossed it" in warned[0]
 

@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import ORCH, cosim_cli
-from cosim.logs import read
+from cosim.logs import IncompleteLogWarning, partial_path, read
 from cosim.run import simulate
 
 
@@ -116,13 +116,16 @@ def test_killed_run_leaves_a_readable_prefix(tmp_path, built_fmus):
     assert r.returncode == 0, r.stderr
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(orch), "--stop-time", "400",
                              "-o", str(cut_out), "-q"])
+    part = partial_path(cut_out)  # a log is written beside its target until it is closed
     deadline = time.time() + 60
-    while time.time() < deadline and (not cut_out.exists() or cut_out.stat().st_size < 600_000):
+    while time.time() < deadline and (not part.exists() or part.stat().st_size < 600_000):
         assert proc.poll() is None, "the run ended before it could be killed"
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    cut = read(cut_out)
+    assert not cut_out.exists()
+    with pytest.warns(IncompleteLogWarning, match="the run was killed"):
+        cut = read(part)
     assert not cut.complete
     assert cut.time.size > 1000
     full = read(full_out)

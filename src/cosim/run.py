@@ -241,7 +241,7 @@ def instantiate(orch: _orch.Orchestration) -> dict[str, FmuInstance]:
             fmu.exit_initialization()
     except BaseException:
         for fmu in instances.values():
-            fmu.terminate()
+            fmu.abandon()
         raise
     return instances
 

@@ -481,7 +481,10 @@ class Master:
     def _check_finite(self, t: float) -> None:
         buf, slot = self.buf, self.table.slot
         x = buf[: self.table.external0]  # the instances' signals and the master's (coupling energy)
-        bad = ~np.isfinite(x) | (np.abs(x) > DIVERGED)
+        bad = ~np.isfinite(x)
+        # a run-away is judged on the instances' signals: the coupling energy grows as their square
+        n = self.table.n_signals
+        bad[:n] |= np.abs(x[:n]) > DIVERGED
         if not bad.any():
             return
         first = None  # the first non-finite signal in evaluation order is where it started

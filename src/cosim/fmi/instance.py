@@ -22,6 +22,7 @@ from cosim.fmi.model import FmuInfo
 # live instances by instance name: pythonfmu calls the logger of the instance created last for every
 # instance of the process, and passes the sending instance's name, so messages are routed by it
 _LIVE: dict[str, "FmuInstance"] = {}
+_ABANDONED: list["FmuInstance"] = []  # instances left after a failed initialisation (see abandon)
 
 
 class FmuInstance:
@@ -93,7 +94,19 @@ class FmuInstance:
     def exit_initialization(self) -> None:
         self._call("exitInitializationMode", self._slave.exitInitializationMode)
 
+    def abandon(self) -> None:
+        """Leave an instance whose initialisation failed without another call into it.  FMI 2.0
+        allows only fmi2FreeInstance there, and pythonfmu 0.7 crashes (SIGSEGV) on that call
+        after one of its instances raised during initialisation, when the extraction folder is
+        reused; the instance is left to the process (a few kB), its logger kept alive."""
+        if _LIVE.get(self.name) is self:
+            del _LIVE[self.name]
+        if self._slave is not None:
+            _ABANDONED.append(self)
+            self._slave = None
+
     def terminate(self) -> None:
+        """fmi2Terminate, then fmi2FreeInstance (the library stays loaded)."""
         if _LIVE.get(self.name) is self:
             del _LIVE[self.name]
         if self._slave is not None:
