@@ -106,7 +106,11 @@ def test_non_finite_signal_stops_run_and_keeps_log(tmp_path, built_fmus):
     assert log.status.reason.startswith("stopped: signal") and log.status.last_time == pytest.approx(log.time[-1])
     t_stop = float(r.stderr.split("at t = ")[1].split(" s")[0])
     assert log.time[-1] == pytest.approx(t_stop)
-    # up to the last step every logged value is finite and bounded; the named signal ran away at the end
+    # up to the last step every logged value is finite and the instances' signals are bounded (the
+    # master's coupling energy grows as their square, so it is only required finite); the named
+    # signal ran away at the end
     import numpy as np
-    assert all(np.all(np.isfinite(x[:-1]) & (np.abs(x[:-1]) <= 1e100)) for x in log.signals.values())
+    assert all(np.all(np.isfinite(x[:-1])) for x in log.signals.values())
+    instances = {k: x for k, x in log.signals.items() if not k.startswith("master.")}
+    assert instances and all(np.all(np.abs(x[:-1]) <= 1e100) for x in instances.values())
     assert not np.abs(log[first][-1]) <= 1e100

@@ -157,7 +157,7 @@ def test_quoted_identify_fit(workdir):
 
 
 def test_quoted_optimum(workdir):
-    m = _quoted(r"optimum found \((\d+) generations, (\d+) runs\) is b = ([\d.]+) kg, c = (\d+) N·s/m, with\s+"
+    m = _quoted(r"optimum found \((\d+) generations[^,]*, [^,]*, (\d+) runs\) is b = ([\d.]+) kg,\s+c = (\d+) N·s/m, with\s+"
                 r"([\d.]+) m and RMS acceleration ([\d.]+) m/s²")
     r = _run(workdir, "cosim optimize orchestrations/optimize_quarter_car_inerter.json -o out/opt_q --no-progress")
     assert r.returncode == 0, r.stderr[-2000:]
