@@ -116,8 +116,11 @@ class CosimRailContact(PortSlave):
             "Q_r": ("Q_r", "vertical wheel load, right", "N"),
             "y_rel": ("y_r", "wheelset lateral displacement relative to the track", "m"),
         }
-        for name, (key, text, unit) in outs.items():
-            self.output(name, lambda key=key: self.values()[key], INPUTS, text, unit)
+        self._out_keys = [key for key, _, _ in outs.values()]
+        self._out_vec = None
+        vector = self.output_vector  # one provider object: one gather per fmi2GetReal
+        for k, (name, (key, text, unit)) in enumerate(outs.items()):
+            self.array_output(name, vector, k, INPUTS, text, unit)
         pairs = [("y", "yaw"), ("yaw", "y"), ("z", "roll"), ("roll", "z")]  # the couplings creep and wheels make
         self._imp_entries = self.impedance_entries(AXES, pairs, "KC")
         self.impedance_outputs("wheelset", AXES, self.impedance_vector, INPUTS, pairs, kinds="KC")
@@ -136,6 +139,13 @@ class CosimRailContact(PortSlave):
         super().set_real(vrs, values)
         self._cache = None
         self._imp = None
+
+    def output_vector(self) -> np.ndarray:
+        """The outputs' values in their order, built once per set of inputs."""
+        vals = self.values()
+        if self._out_vec is None or self._out_vec[0] is not vals:
+            self._out_vec = (vals, np.array([vals[k] for k in self._out_keys]))
+        return self._out_vec[1]
 
     def impedance_vector(self) -> np.ndarray:
         """The impedance outputs' values, in their order."""

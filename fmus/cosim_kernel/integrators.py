@@ -41,6 +41,11 @@ class LinearStep:
         E = expm(X * h)
         self.phi, self.gam, self.h = E[:2 * n, :2 * n], E[:2 * n, 2 * n:], h
 
+    def folded(self, K, C, G) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) with (q, q')_end = A·(q, q') + B·f when g = G·f + K·q + C·q' (after ``set``): a body
+        whose held force is its inputs' sum plus its own impedance steps with two products."""
+        return self.phi + self.gam @ np.hstack([K, C]), self.gam @ G
+
     def step(self, q: np.ndarray, qd: np.ndarray, g: np.ndarray):
         """(q, q') at the step's end from (q, q') at its start, g [N or N·m per coordinate] held."""
         z = self.phi @ np.concatenate([q, qd]) + self.gam @ g

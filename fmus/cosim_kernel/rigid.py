@@ -83,31 +83,35 @@ class RigidBodySlave(PortSlave):
         self._force_names = []
         self.input("ay_frame", 0.0, "lateral acceleration of the track frame (V²κ − g·cant/2e)", "m/s2")
         self._force_names.append("ay_frame")
-        for dof in self.DOF:
+        # the forces live in one array (cog's, then the ports' stacked): fmi2SetReal writes them with
+        # one numpy assignment and the generalised force is one product
+        self.arrays["forces"] = forces = np.zeros(self.n + 3 * len(self.PORTS))
+        for k, dof in enumerate(self.DOF):
             unit = "N.m" if ANGLE[dof] else "N"
-            self.input(f"cog.{dof}.F", 0.0, f"generalised force on {dof}", unit)
+            self.array_input(f"cog.{dof}.F", forces, k, f"generalised force on {dof}", unit)
             self._force_names.append(f"cog.{dof}.F")
-        for port in self.PORTS:
-            for ax in AXES:
-                self.input(f"{port}.{ax}.F", 0.0, f"force on the body at {port}, axis {ax}", "N")
+        for k, port in enumerate(self.PORTS):
+            for i, ax in enumerate(AXES):
+                self.array_input(f"{port}.{ax}.F", forces, self.n + 3 * k + i, f"force on the body at {port}, axis {ax}",
+                                 "N")
                 self._force_names.append(f"{port}.{ax}.F")
         self._impedance_inputs()
         deps = tuple(self._force_names) + tuple(self._inertance_names)
-        coords = (lambda: self.q, lambda: self.qd, self.qdd)
-        motion = (lambda: self.port_motion(0), lambda: self.port_motion(1), lambda: self.port_motion(2))
+        # two output vectors: the state's (q, q', then the ports' x, v) and the accelerations' (q'', then
+        # the ports' a), so a read of state outputs or of accelerations is one gather
+        n, m = self.n, 3 * len(self.PORTS)
+        state, accel = self.state_outputs, self.acceleration_outputs
         for k, dof in enumerate(self.DOF):
             unit = "rad" if ANGLE[dof] else "m"
-            self.array_output(f"cog.{dof}.x", coords[0], k, (), f"{dof}", unit)
-            self.array_output(f"cog.{dof}.v", coords[1], k, (), f"{dof} rate", unit + "/s")
-            self.array_output(f"cog.{dof}.a", coords[2], k, deps, f"{dof} acceleration", unit + "/s2")
+            self.array_output(f"cog.{dof}.x", state, k, (), f"{dof}", unit)
+            self.array_output(f"cog.{dof}.v", state, n + k, (), f"{dof} rate", unit + "/s")
+            self.array_output(f"cog.{dof}.a", accel, k, deps, f"{dof} acceleration", unit + "/s2")
         for k, (port, (expr, text)) in enumerate(self.PORTS.items()):
             for i, ax in enumerate(AXES):
                 r = 3 * k + i  # row of the stacked port Jacobian
-                self.array_output(f"{port}.{ax}.x", motion[0], r, (), f"{text}: {ax}", "m")
-                self.array_output(f"{port}.{ax}.v", motion[1], r, (), f"{text}: {ax} rate", "m/s")
-                self.array_output(f"{port}.{ax}.a", motion[2], r, deps, f"{text}: {ax} acceleration", "m/s2")
-        self._port_forces = [f"{port}.{ax}.F" for port in self.PORTS for ax in AXES]
-        self._cog_forces = [f"cog.{d}.F" for d in self.DOF]
+                self.array_output(f"{port}.{ax}.x", state, 2 * n + r, (), f"{text}: {ax}", "m")
+                self.array_output(f"{port}.{ax}.v", state, 2 * n + m + r, (), f"{text}: {ax} rate", "m/s")
+                self.array_output(f"{port}.{ax}.a", accel, n + r, deps, f"{text}: {ax} acceleration", "m/s2")
         self.initialise()
 
     def _impedance_inputs(self) -> None:
@@ -176,6 +180,8 @@ class RigidBodySlave(PortSlave):
         blocks = [jacobian(self.port_position(port))[:, cols] for port in self.PORTS]
         self._J = np.vstack(blocks) if blocks else np.zeros((0, len(cols)))  # (3·ports, dofs)
         self._JT = self._J.T.copy()
+        self._G = np.hstack([np.eye(len(cols)), self._JT])  # generalised force = G · forces
+        self._y = self.DOF.index("y") if "y" in self.DOF else None
         masses = []
         for dof in self.DOF:
             name = self.INERTIA[dof][0]
@@ -190,19 +196,25 @@ class RigidBodySlave(PortSlave):
         self._invalidate()
 
     def _invalidate(self, kinematics: bool = True) -> None:
-        self._qdd = None
+        self._qdd = self._accel = None
         if kinematics:
-            self._motion = [None, None, None]
-        else:
-            self._motion[2] = None
+            self._state = None
 
-    def port_motion(self, order: int) -> np.ndarray:
-        """Displacements (0), velocities (1) or accelerations (2) of every port axis, stacked."""
-        m = self._motion[order]
-        if m is None:
-            m = self._J @ (self.q if order == 0 else self.qd if order == 1 else self.qdd())
-            self._motion[order] = m
-        return m
+    def state_outputs(self) -> np.ndarray:
+        """(q, q', port x, port v) stacked [m, rad, m/s, rad/s], computed once per state."""
+        out = self._state
+        if out is None:
+            q, qd, J = self.q, self.qd, self._J
+            out = self._state = np.concatenate([q, qd, J @ q, J @ qd])
+        return out
+
+    def acceleration_outputs(self) -> np.ndarray:
+        """(q'', port a) stacked [m/s², rad/s²], computed once per state and inputs."""
+        out = self._accel
+        if out is None:
+            a = self.qdd()
+            out = self._accel = np.concatenate([a, self._J @ a])
+        return out
 
     # -- dynamics ------------------------------------------------------------
     def set_real(self, vrs, values):
@@ -210,12 +222,10 @@ class RigidBodySlave(PortSlave):
         self._invalidate(kinematics=False)
 
     def generalised_force(self) -> np.ndarray:
-        u = self.u
-        Q = np.array([u[n] for n in self._cog_forces])
-        if len(self._port_forces):
-            Q += self._JT @ np.array([u[n] for n in self._port_forces])
-        if self.p["ay_frame_on"] and "y" in self.DOF:
-            Q[self.DOF.index("y")] -= self.M[self.DOF.index("y")] * u["ay_frame"]
+        Q = self._G @ self.arrays["forces"]
+        y = self._y
+        if y is not None and self.p["ay_frame_on"]:
+            Q[y] -= self.M[y] * self.u["ay_frame"]
         return Q
 
     def qdd(self) -> np.ndarray:
@@ -226,21 +236,37 @@ class RigidBodySlave(PortSlave):
         return self._qdd
 
     def do_step(self, current_time, step_size):
-        h = step_size
-        M, C, K, stiff, _ = self._effective()
-        if not stiff:  # forces held over the step: exact integration
-            a = self.qdd()
-            self.q = self.q + h * self.qd + 0.5 * h * h * a
-            self.qd = self.qd + h * a
-        else:
-            if self._step_h != h:
-                self.stepper.set(M, C, K, h)
-                self._step_h = h
-            g = self.generalised_force() + K @ self.q + C @ self.qd
-            self.q, self.qd = self.stepper.step(self.q, self.qd, g)
+        self._effective()  # a change of the attachments' impedance drops the step maps
+        if self._step_h != step_size:
+            self._step_maps(step_size)
+        ay = self.u["ay_frame"] if self.p["ay_frame_on"] else 0.0
+        z = self._W @ np.concatenate((self.q, self.qd, self.arrays["forces"], (ay,)))  # numpy calls cost ~1 µs
+        n = self.n
+        self.q, self.qd = z[:n], z[n:]
         self._invalidate()
         self.time = current_time + step_size
         return True
+
+    def _step_maps(self, h: float) -> None:
+        """The step as (q, q')_end = W·(q, q', forces, ay_frame) = A·(q, q') + B·forces + w·ay_frame,
+        exact for forces held over it:
+        with the attachments' impedance (K, C) the linear system's exact step, without it the held
+        acceleration's."""
+        M, C, K, stiff, _ = self._effective()
+        n = self.n
+        if stiff:
+            self.stepper.set(M, C, K, h)
+            A, B = self.stepper.folded(K, C, self._G)
+            gam = self.stepper.gam
+        else:
+            Minv = np.linalg.inv(M)
+            gam = np.vstack([0.5 * h * h * Minv, h * Minv])
+            A = np.block([[np.eye(n), h * np.eye(n)], [np.zeros((n, n)), np.eye(n)]])
+            B = gam @ self._G
+        y = self._y
+        w = np.zeros((2 * n, 1)) if y is None else -self.M[y] * gam[:, y:y + 1]
+        self._W = np.hstack([A, B, w])
+        self._step_h = h
 
     def internal_state(self):
         return {"q": self.q.copy(), "qd": self.qd.copy()}

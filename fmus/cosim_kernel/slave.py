@@ -18,6 +18,7 @@ build writes them into modelDescription.xml.
 """
 from __future__ import annotations
 
+import operator
 import pickle
 
 import numpy as np
@@ -173,11 +174,16 @@ class PortSlave(Fmi2Slave):
                 scalar_pos.append(k)
                 scalar.append(get[vr])
             else:
-                pos, idx = groups.setdefault(id(arr[0]), (arr[0], [], []))[1:]
+                prov = arr[0]  # a bound method is a new object at each attribute access: key by what it binds
+                key = (id(getattr(prov, "__self__", None)), getattr(prov, "__func__", prov))
+                pos, idx = groups.setdefault(key, (prov, [], []))[1:]
                 pos.append(k)
                 idx.append(arr[1])
         if not groups:
             return scalar, None
+        if not scalar and len(groups) == 1:  # one provider: one gather straight into the list
+            (prov, _, idx), = groups.values()
+            return prov, np.array(idx, int)
         return (np.array(scalar_pos, int), scalar,
                 [(prov, np.array(pos, int), np.array(idx, int)) for prov, pos, idx in groups.values()], len(vrs))
 
@@ -186,8 +192,10 @@ class PortSlave(Fmi2Slave):
         plan = self._get_plans.get(key)
         if plan is None:
             plan = self._get_plans[key] = self._get_plan(key)
-        if plan[1] is None:  # scalar getters only
-            return [float(g()) for g in plan[0]]
+        if len(plan) == 2:
+            if plan[1] is None:  # scalar getters only
+                return [float(g()) for g in plan[0]]
+            return plan[0]()[plan[1]].tolist()  # one provider
         scalar_pos, scalar, groups, n = plan
         out = np.empty(n)
         if scalar:
@@ -199,7 +207,7 @@ class PortSlave(Fmi2Slave):
     def _set_plan(self, vrs: tuple) -> tuple:
         """How to apply one fmi2SetReal: dict entries, numpy-array groups, setter functions."""
         put = getattr(self, "_rput", None) or self._real_tables()[1]
-        entries, groups, setters = [], {}, []
+        entries, groups, setters = {}, {}, []
         for k, vr in enumerate(vrs):
             target = put.get(vr)
             if target is None:
@@ -211,17 +219,23 @@ class PortSlave(Fmi2Slave):
                 pos.append(k)
                 idx.append(target[1])
             else:
-                entries.append((target[0], target[1], k))
-        return entries, [(a, np.array(pos, int), np.array(idx, int)) for a, pos, idx in groups.values()], setters
+                d = entries.setdefault(id(target[0]), (target[0], [], []))
+                d[1].append(target[1])
+                d[2].append(k)
+        # per dict: its keys and how to pick their values (one dict.update, no Python loop per value)
+        updates = [(d, tuple(names), None if pos == list(range(len(vrs))) else operator.itemgetter(*pos)
+                    if len(pos) > 1 else (lambda v, k=pos[0]: (v[k],)))
+                   for d, names, pos in entries.values()]
+        return updates, [(a, np.array(pos, int), np.array(idx, int)) for a, pos, idx in groups.values()], setters
 
     def set_real(self, vrs, values):
         key = tuple(vrs)
         plan = self._set_plans.get(key)
         if plan is None:
             plan = self._set_plans[key] = self._set_plan(key)
-        entries, groups, setters = plan
-        for d, name, k in entries:
-            d[name] = values[k]
+        updates, groups, setters = plan
+        for d, names, pick in updates:
+            d.update(zip(names, values if pick is None else pick(values)))
         if groups:
             vals = np.asarray(values, dtype=float)
             for arr, pos, idx in groups:

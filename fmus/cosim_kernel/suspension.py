@@ -42,22 +42,22 @@ class SuspensionSlave(PortSlave):
             for ax in AXES:
                 for q in self.q:
                     self.input(f"{t}.{ax}.{q}", 0.0, "terminal motion", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
-        for ax in AXES:
+        out = self.outputs  # one vector per set of inputs: (top F, bottom F, force, deflection) per axis
+        for i, ax in enumerate(AXES):
             deps = tuple(f"{t}.{ax}.{q}" for t in ("top", "bottom") for q in self.q)
-            self.output(f"top.{ax}.F", lambda ax=ax: -self.force(ax), deps, f"force on the top body ({ax})", "N")
-            self.output(f"bottom.{ax}.F", lambda ax=ax: self.force(ax), deps, f"force on the bottom body ({ax})",
-                        "N")
-            self.output(f"force_{ax}", lambda ax=ax: self.force(ax), deps, f"element force along {ax}, tension +",
-                        "N")
-            self.output(f"deflection_{ax}", lambda ax=ax: self.delta(ax), (f"top.{ax}.x", f"bottom.{ax}.x"),
-                        f"extension along {ax}", "m")
+            self.array_output(f"top.{ax}.F", out, 4 * i, deps, f"force on the top body ({ax})", "N")
+            self.array_output(f"bottom.{ax}.F", out, 4 * i + 1, deps, f"force on the bottom body ({ax})", "N")
+            self.array_output(f"force_{ax}", out, 4 * i + 2, deps, f"element force along {ax}, tension +", "N")
+            self.array_output(f"deflection_{ax}", out, 4 * i + 3, (f"top.{ax}.x", f"bottom.{ax}.x"),
+                              f"extension along {ax}", "m")
         self._imp, self._imp_h = None, None
+        impedance = self.impedance  # one provider object for both terminals: one gather
         for t in ("top", "bottom"):
-            self.impedance_outputs(t, AXES, self.impedance, kinds="KCB" if self.ACCELERATION else "KC")
+            self.impedance_outputs(t, AXES, impedance, kinds="KCB" if self.ACCELERATION else "KC")
         self.initialise()
 
     def initialise(self):
-        self._forces = {}
+        self._out = None
         self._imp = None
         self.nets = {}
         for ax in AXES:
@@ -87,24 +87,29 @@ class SuspensionSlave(PortSlave):
 
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
-        self._forces = {}
+        self._out = None
+
+    def outputs(self) -> np.ndarray:
+        """(−force, force, force, extension) per axis [N, N, N, m], computed once per set of inputs."""
+        out = self._out
+        if out is None:
+            u, acc, vals = self.u, self.ACCELERATION, []
+            for ax in AXES:
+                d = u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"]
+                da = u[f"top.{ax}.a"] - u[f"bottom.{ax}.a"] if acc else 0.0
+                f = self.nets[ax].force(d, u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"], da)
+                vals += (-f, f, f, d)
+            out = self._out = np.array(vals)
+        return out
 
     def force(self, ax: str) -> float:
-        """Element force along ``ax`` [N], tension positive (computed once per set of inputs)."""
-        f = self._forces.get(ax)
-        if f is None:
-            f = self._forces[ax] = self._force(ax)
-        return f
-
-    def _force(self, ax: str) -> float:
-        u = self.u
-        da = u[f"top.{ax}.a"] - u[f"bottom.{ax}.a"] if self.ACCELERATION else 0.0
-        return self.nets[ax].force(u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"], u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"], da)
+        """Element force along ``ax`` [N], tension positive."""
+        return float(self.outputs()[4 * AXES.index(ax) + 2])
 
     def do_step(self, current_time, step_size):
         for ax in AXES:
             self.nets[ax].step(self.delta(ax), self.rate(ax), step_size)
-        self._forces = {}
+        self._out = None
         if step_size != self._imp_h:  # the impedance of series branches depends on the step
             self._imp, self._imp_h = None, step_size
         self.time = current_time + step_size
@@ -116,5 +121,5 @@ class SuspensionSlave(PortSlave):
     def restore_internal_state(self, s):
         for ax in AXES:
             self.nets[ax].restore(s[ax])
-        self._forces = {}
+        self._out = None
         self._imp = None

@@ -66,6 +66,7 @@ class ImplicitMaster(Master):
     def _restore(self, saved) -> None:
         for f, s in saved:
             f.set_state(s)
+        self.forget_inputs()  # the restored FMUs hold the inputs of the saved state
 
     def _free(self, saved) -> None:
         for f, s in saved:

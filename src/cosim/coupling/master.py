@@ -87,13 +87,32 @@ def extrapolation_weights(order: int, th: np.ndarray) -> np.ndarray:
 
 
 class Call(NamedTuple):
-    """One evaluation op bound to its FMU: set (binding or None), then get (binding or None)."""
+    """One evaluation op bound to its FMU: set (binding or None), the slow inputs when they changed
+    (:class:`SlowInputs` or None), then get (binding or None)."""
 
     comp: object
     f_set: object
     sb: object
     f_get: object
     gb: object
+    slow: "SlowInputs | None"
+
+
+class SlowInputs:
+    """A body's impedance inputs of one evaluation op: set only when their values changed (a linear
+    element's K, C, B never do), which keeps most of a rail body's inputs off the FMI boundary."""
+
+    __slots__ = ("view", "binding", "last")
+
+    def __init__(self, view: np.ndarray, binding):
+        self.view, self.binding, self.last = view, binding, None
+
+    def changed(self) -> bool:
+        now = self.view.tobytes()
+        if now == self.last:
+            return False
+        self.last = now
+        return True
 
 
 class Batch(NamedTuple):
@@ -150,11 +169,18 @@ class Master:
     def _bind(self) -> None:
         plan, buf = self.plan, self.buf
         self.calls = []
+        self.slow = []
         for op in plan.eval_ops:
             fmu = self.inst[op.instance]
             comp, f_set, f_get, _ = fmu.raw()
-            self.calls.append(Call(comp, f_set, fmu.bind(op.inputs, buf, op.input_slot) if op.inputs else None,
-                                   f_get, fmu.bind(op.outputs, buf, op.output_slot) if op.outputs else None))
+            n_fast = len(op.inputs) - op.slow
+            slow = None
+            if op.slow:
+                a = op.input_slot + n_fast
+                slow = SlowInputs(buf[a:a + op.slow], fmu.bind(op.inputs[n_fast:], buf, a))
+                self.slow.append(slow)
+            self.calls.append(Call(comp, f_set, fmu.bind(op.inputs[:n_fast], buf, op.input_slot) if n_fast else None,
+                                   f_get, fmu.bind(op.outputs, buf, op.output_slot) if op.outputs else None, slow))
         self.ops_init = self._bound(plan.init)
         self.ops_step = self._bound(plan.after_step)
         self.steps = []
@@ -187,11 +213,18 @@ class Master:
                         buf[prod[0]] += buf[prod[1]] * buf[prod[2]]
                     else:
                         np.add.at(buf, prod[0], buf[prod[1]] * buf[prod[2]])
-            for comp, f_set, sb, f_get, gb in calls:
+            for comp, f_set, sb, f_get, gb, slow in calls:
                 if sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
+                    self._fmu_failed(comp, "fmi2SetReal")
+                if slow is not None and slow.changed() and f_set(comp, *slow.binding) > 1:
                     self._fmu_failed(comp, "fmi2SetReal")
                 if gb is not None and f_get(comp, gb[0], gb[1], gb[2]) > 1:
                     self._fmu_failed(comp, "fmi2GetReal")
+
+    def forget_inputs(self) -> None:
+        """After an FMU's state was restored: the next evaluation sets every slow input again."""
+        for slow in self.slow:
+            slow.last = None
 
     def covered_tears(self) -> np.ndarray:
         """Per torn input: whether impedance coupling covers it (an element's acceleration input whose

@@ -91,6 +91,7 @@ class EvalOp:
     outputs: list[str]
     output_slot: int
     sources: list[int]  # buffer slot each input is gathered from (its first source)
+    slow: int = 0  # the last ``slow`` inputs are a body's impedance inputs: set only when they change
 
     @property
     def input_slots(self) -> range:
@@ -210,7 +211,7 @@ def _table(orch, sched: _graph.Schedule, iface: _Interface, driven, n_external: 
     in_order = {i: [] for i in names}
     for op in sched.ops:
         out_order[op.instance] += op.get_outputs
-        in_order[op.instance] += [x for x in op.set_inputs if driven(f"{op.instance}.{x}")]
+        in_order[op.instance] += _op_inputs(orch, op, driven)[0]
     slot, regions, variables, off = {}, {}, {}, 0
     for i in names:
         undriven = [x for x in iface.inputs[i] if x not in in_order[i]]
@@ -237,16 +238,25 @@ def _start_values(orch, table: SignalTable) -> dict[int, float]:
     return values
 
 
-def _eval_ops(sched: _graph.Schedule, table: SignalTable, driven, src: dict[int, int]) -> list[EvalOp]:
+def _op_inputs(orch, op, driven) -> tuple[list[str], int]:
+    """The driven inputs an evaluation op sets, a body's impedance inputs last, and how many those are
+    (they change when an element's operating point does, not every step: set only when they change)."""
+    ins = [x for x in op.set_inputs if driven(f"{op.instance}.{x}")]
+    slow = [x for x in ins if _imp.body_force(orch, f"{op.instance}.{x}")]
+    return [x for x in ins if x not in slow] + slow, len(slow)
+
+
+def _eval_ops(orch, sched: _graph.Schedule, table: SignalTable, driven, src: dict[int, int]) -> list[EvalOp]:
     in_cur = {i: r.driven for i, r in table.regions.items()}
     out_cur = {i: r.start for i, r in table.regions.items()}
     ops = []
     for op in sched.ops:
-        ins = [x for x in op.set_inputs if driven(f"{op.instance}.{x}")]
+        ins, slow = _op_inputs(orch, op, driven)
         a, c = in_cur[op.instance], out_cur[op.instance]
         in_cur[op.instance] += len(ins)
         out_cur[op.instance] += len(op.get_outputs)
-        ops.append(EvalOp(op.instance, ins, a, list(op.get_outputs), c, [src[d] for d in range(a, a + len(ins))]))
+        ops.append(EvalOp(op.instance, ins, a, list(op.get_outputs), c, [src[d] for d in range(a, a + len(ins))],
+                          slow))
     return ops
 
 
@@ -374,7 +384,7 @@ def build(orch, external_targets: list[str] = (), logging: bool = True) -> Plan:
     sums = [(slot[c.target], slot[s]) for c in iface.connections for s in c.sources[1:]]
     src.update({slot[t]: table.external0 + k for k, t in enumerate(external_targets)})
     src.update({slot[t]: table.tear0 + k for k, t in enumerate(sched.torn)})
-    eval_ops = _eval_ops(sched, table, driven, src)
+    eval_ops = _eval_ops(orch, sched, table, driven, src)
     held = {f"{i}.{n}" for i, reg in table.regions.items()
             for n in table.variables[i][reg.driven - reg.start:reg.undriven - reg.start]
             if _discrete(orch, f"{i}.{n}", iface.sources) or _imp.body_force(orch, f"{i}.{n}")}
