@@ -62,9 +62,11 @@ def bare_loop(m: Master, n: int) -> float:
             f_step(comp, t, h, 1)
             if prelim is not None:
                 f_get(comp, prelim[0], prelim[1], prelim[2])
-        for comp, f_set, sb, f_get, gb in calls:
+        for comp, f_set, sb, f_get, gb, slow in calls:
             if sb is not None:
                 f_set(comp, sb[0], sb[1], sb[2])
+            if slow is not None and slow.changed():
+                f_set(comp, *slow.binding)
             if gb is not None:
                 f_get(comp, gb[0], gb[1], gb[2])
         t += h

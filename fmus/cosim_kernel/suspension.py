@@ -42,6 +42,8 @@ class SuspensionSlave(PortSlave):
             for ax in AXES:
                 for q in self.q:
                     self.input(f"{t}.{ax}.{q}", 0.0, "terminal motion", {"x": "m", "v": "m/s", "a": "m/s2"}[q])
+        # the input names per axis, formatted once (f-strings in the step cost more than the physics)
+        self._keys = [(ax,) + tuple(f"{t}.{ax}.{q}" for q in "xva" for t in ("top", "bottom")) for ax in AXES]
         out = self.outputs  # one vector per set of inputs: (top F, bottom F, force, deflection) per axis
         for i, ax in enumerate(AXES):
             deps = tuple(f"{t}.{ax}.{q}" for t in ("top", "bottom") for q in self.q)
@@ -69,7 +71,8 @@ class SuspensionSlave(PortSlave):
             if not self.ACCELERATION and self.nets[ax].uses_acceleration:
                 raise ValueError(f"network_{ax} {self.p[f'network_{ax}']!r} passes acceleration straight "
                                  f"through (an inerter in parallel): use the FMU 'suspension_inerter'")
-            self.nets[ax].start(self.delta(ax), self.rate(ax))
+            u = self.u
+            self.nets[ax].start(u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"], u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"])
 
     def impedance(self) -> np.ndarray:
         """K, C (and B) per axis at either terminal, in the order of the impedance outputs."""
@@ -79,11 +82,6 @@ class SuspensionSlave(PortSlave):
             vec = self._imp = np.array([v for a in AXES for v in self.nets[a].impedance()[:n]])
         return vec
 
-    def rate(self, ax: str) -> float:
-        return self.u[f"top.{ax}.v"] - self.u[f"bottom.{ax}.v"]
-
-    def delta(self, ax: str) -> float:
-        return self.u[f"top.{ax}.x"] - self.u[f"bottom.{ax}.x"]
 
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
@@ -93,11 +91,10 @@ class SuspensionSlave(PortSlave):
         """(−force, force, force, extension) per axis [N, N, N, m], computed once per set of inputs."""
         out = self._out
         if out is None:
-            u, acc, vals = self.u, self.ACCELERATION, []
-            for ax in AXES:
-                d = u[f"top.{ax}.x"] - u[f"bottom.{ax}.x"]
-                da = u[f"top.{ax}.a"] - u[f"bottom.{ax}.a"] if acc else 0.0
-                f = self.nets[ax].force(d, u[f"top.{ax}.v"] - u[f"bottom.{ax}.v"], da)
+            u, acc, nets, vals = self.u, self.ACCELERATION, self.nets, []
+            for ax, tx, bx, tv, bv, ta, ba in self._keys:
+                d = u[tx] - u[bx]
+                f = nets[ax].force(d, u[tv] - u[bv], u[ta] - u[ba] if acc else 0.0)
                 vals += (-f, f, f, d)
             out = self._out = np.array(vals)
         return out
@@ -107,8 +104,9 @@ class SuspensionSlave(PortSlave):
         return float(self.outputs()[4 * AXES.index(ax) + 2])
 
     def do_step(self, current_time, step_size):
-        for ax in AXES:
-            self.nets[ax].step(self.delta(ax), self.rate(ax), step_size)
+        u = self.u
+        for ax, tx, bx, tv, bv, _, _ in self._keys:
+            self.nets[ax].step(u[tx] - u[bx], u[tv] - u[bv], step_size)
         self._out = None
         if step_size != self._imp_h:  # the impedance of series branches depends on the step
             self._imp, self._imp_h = None, step_size
