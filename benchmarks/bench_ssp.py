@@ -8,7 +8,8 @@ SYSTEM.ssp --no-log`` calls (``cosim.run.simulate(..., log=False)``), both in
 this process, h = 1 ms.  Reported per communication step: the whole call
 (extraction, instantiation and the loop) and the loop alone (fmpy: the
 difference between a long and a short run; cosim: the master's own timer).
-cosim runs the master the SSD's annotation names (gauss-seidel, order 2)
+cosim runs the master the SSD's annotation names (the orchestration's: auto, that is
+Gauss-Seidel with impedance coupling and the energy monitor, order 2)
 and, for a like-for-like scheme, Jacobi with hold (fmpy's).  Best of --repeat.
 """
 import argparse
@@ -58,7 +59,7 @@ def main():
     f_short = min(fmpy_run(path, short) for _ in range(a.repeat))
     f_loop = 1e6 * (f_long - f_short) / (n - round(short / H))
     rows = [("fmpy.ssp.simulate_ssp", 1e6 * f_long / n, f_loop)]
-    for label, kw in (("cosim run (gauss-seidel, order 2)", {}),
+    for label, kw in (("cosim run (auto, order 2, as exported)", {}),
                       ("cosim run (jacobi, hold)", {"algorithm": "jacobi", "extrapolation": 0})):
         runs = [cosim_run(path, a.stop_time, **kw) for _ in range(a.repeat)]
         rows.append((label, 1e6 * min(r[0] for r in runs) / n, min(r[1] for r in runs)))
