@@ -6,7 +6,9 @@ Runs (each in a child process, at its shipped step size, logging as shipped, BLA
 
 - ``quarter``: orchestrations/quarter_car_parallel_inerter.json (4 FMUs, 5 s);
 - ``car_S1``, ``car_S2``: the 002 cars (23 and 27 FMUs; 2 s, the first wheelset displaced 3 mm);
-- ``four_axle``: the 003 vehicle S1 over the first 10 s of its 5 km track.
+- ``four_axle``: the 003 vehicle S1 over the first 10 s of its 5 km track;
+- ``car_S2_implicit``: the S2 car as it ran before impedance coupling (implicit master, IQN-ILS
+  reusing 16 steps, h = 0.25 ms, 0.25 s, logging off).
 
 Reported per variant: the stepping loop (the master's timer) and the whole call (loading,
 extraction, instantiation, the loop, closing the log).  ``--baseline TREE`` runs the same cases
@@ -27,19 +29,36 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 ORCH = ROOT / "orchestrations"
 
-CASES = {  # name: (orchestration, stop time [s], --set)
-    "quarter": ("quarter_car_parallel_inerter.json", 5.0, []),
-    "car_S1": ("car_002_S1.json", 2.0, ["ws1.y0=0.003"]),
-    "car_S2": ("car_002_S2.json", 2.0, ["ws1.y0=0.003"]),
-    "four_axle": ("four_axle_S1.json", 10.0, []),
+IMPLICIT = {"name": "implicit", "extrapolation": 2, "tolerance": 1e-5, "max_iterations": 300,
+            "acceleration": {"name": "iqn-ils", "relaxation": 0.1, "reuse": 16}, "step_size": 2.5e-4}
+CASES = {  # name: (orchestration, stop time [s], --set, algorithm block replacing the shipped one)
+    "quarter": ("quarter_car_parallel_inerter.json", 5.0, [], None),
+    "car_S1": ("car_002_S1.json", 2.0, ["ws1.y0=0.003"], None),
+    "car_S2": ("car_002_S2.json", 2.0, ["ws1.y0=0.003"], None),
+    "four_axle": ("four_axle_S1.json", 10.0, [], None),
+    # the S2 car as it ran before impedance coupling: implicit, IQN-ILS, h = 0.25 ms (logging off)
+    "car_S2_implicit": ("car_002_S2.json", 0.25, ["ws1.y0=0.003"], IMPLICIT),
 }
 
 RUN = r"""
 import json, os, sys, time
+from pathlib import Path
 t0 = time.perf_counter()
 from cosim.run import simulate
-path, stop, out, sets = sys.argv[1], float(sys.argv[2]), sys.argv[3], json.loads(sys.argv[4])
-res = simulate(path, output=out, stop_time=stop, sets=sets)
+path, stop, out, sets, alg = sys.argv[1], float(sys.argv[2]), sys.argv[3], json.loads(sys.argv[4]), json.loads(sys.argv[5])
+kw = {"output": out}
+if alg:  # a copy beside the original (its relative paths hold) with the algorithm block replaced
+    raw = json.loads(Path(path).read_text())
+    raw["step_size"] = alg.pop("step_size", raw["step_size"])
+    raw["algorithm"] = alg
+    path = Path(path).with_name(f"_bench_{os.getpid()}.json")
+    path.write_text(json.dumps(raw))
+    kw = {"log": False}
+try:
+    res = simulate(path, stop_time=stop, sets=sets, **kw)
+finally:
+    if alg:
+        path.unlink()
 wall = time.perf_counter() - t0
 print(json.dumps({"wall": wall, "loop": res.stats.wall_time, "steps": res.stats.steps,
                   "h": res.stats.sim_time / res.stats.steps}))
@@ -53,10 +72,11 @@ def fmu_count(orch: str) -> int:
 
 def child(tree: Path, case: str, out: Path) -> dict:
     """One run with ``tree``'s src/ and fmus/ (its FMUs are built on first use, cached by content)."""
-    orch, stop, sets = CASES[case]
+    orch, stop, sets, alg = CASES[case]
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONPATH=str(tree / "src"),
                COSIM_FMU_SOURCES=str(tree / "fmus"))
-    r = subprocess.run([sys.executable, "-c", RUN, str(ORCH / orch), str(stop), str(out), json.dumps(sets)],
+    r = subprocess.run([sys.executable, "-c", RUN, str(ORCH / orch), str(stop), str(out), json.dumps(sets),
+                        json.dumps(alg)],
                        capture_output=True, text=True, env=env)
     if r.returncode != 0:
         raise SystemExit(f"{case} ({tree}): {r.stderr[-2000:]}")
@@ -67,7 +87,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--baseline", type=Path, help="another checkout whose src/ to compare against")
-    ap.add_argument("--only", default=",".join(CASES), help="comma-separated cases")
+    ap.add_argument("--only", default="quarter,car_S1,car_S2,four_axle", help="comma-separated cases of " + ", ".join(CASES))
     a = ap.parse_args()
     cases = a.only.split(",")
     variants = {"this": ROOT}
