@@ -1,7 +1,8 @@
 """The README runs as written (issue 15).
 
 Every ``sh`` block of README.md not marked ``<!-- not run by tests/test_readme.py: why -->`` is
-run command by command, in order, in one temporary folder holding a copy of
+run command by command (but the first two: the set-up command and the test command, which CI
+runs itself on a fresh clone — the second runs this test), in order, in one temporary folder holding a copy of
 ``orchestrations/`` (optional ``[...]`` parts left out; runs and studies shortened where the
 table below says so).  An example whose output the README shows (a ``sh`` block followed by a
 plain block) must print the same numbers, and the numbers the prose quotes are computed again
@@ -50,7 +51,8 @@ def blocks() -> list[tuple[int, str, str, bool]]:
         before = next((x for x in reversed(lines[:i]) if x.strip()), "")
         out.append((i + 1, m.group(1), "\n".join(lines[i + 1:j]), not before.startswith(SKIP)))
         i = j + 1
-    return out
+    opening = [k for k, b in enumerate(out) if b[1] == "sh"][:2]  # set-up and test commands: CI runs them
+    return [(ln, info, text, run and k not in opening) for k, (ln, info, text, run) in enumerate(out)]
 
 
 def commands(text: str) -> list[str]:
@@ -166,3 +168,10 @@ def test_quoted_optimum(workdir):
     got = (tail.group(2), tail.group(1), f"{float(rows['strut.b'][0]):.1f}", f"{float(rows['strut.c'][0]):.0f}",
            f"{float(rows['peak_deflection'][1]):.4f}", f"{float(rows['rms_body_acc'][1]):.3f}")
     assert got == m.groups(), r.stdout
+
+
+def test_ci_runs_the_readmes_test_command():
+    """.ci/run ends with the README's second command, as written (the set-up and test command)."""
+    sh = [text for _, info, text, _ in blocks() if info == "sh"]
+    ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()
+    assert ci[-1].strip() == sh[1].strip(), (ci[-1], sh[1])
