@@ -118,9 +118,8 @@ class CosimRailContact(PortSlave):
         }
         self._out_keys = [key for key, _, _ in outs.values()]
         self._out_vec = None
-        vector = self.output_vector  # one provider object: one gather per fmi2GetReal
         for k, (name, (key, text, unit)) in enumerate(outs.items()):
-            self.array_output(name, vector, k, INPUTS, text, unit)
+            self.array_output(name, self.output_vector, k, INPUTS, text, unit)
         pairs = [("y", "yaw"), ("yaw", "y"), ("z", "roll"), ("roll", "z")]  # the couplings creep and wheels make
         self._imp_entries = self.impedance_entries(AXES, pairs, "KC")
         self.impedance_outputs("wheelset", AXES, self.impedance_vector, INPUTS, pairs, kinds="KC")

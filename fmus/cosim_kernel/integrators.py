@@ -21,8 +21,8 @@ def rk4_second_order(acc, t: float, x: float, v: float, dt: float) -> tuple[floa
 class LinearStep:
     """Exact step of M q'' + C q' + K q = g with g held over the step (M, C, K: n×n [SI]).
 
-    ``set(M, C, K, h)`` computes the step's matrices (a matrix exponential); ``step`` applies
-    them.  Callers recompute only when M, C, K or h change."""
+    ``set(M, C, K, h)`` computes the step's matrices ``phi``, ``gam`` (a matrix exponential):
+    (q, q')_end = phi·(q, q') + gam·g; ``folded`` folds a body's own K, C into them.  Callers recompute only when M, C, K or h change."""
 
     def __init__(self, n: int):
         self.n = n
@@ -45,8 +45,3 @@ class LinearStep:
         """(A, B) with (q, q')_end = A·(q, q') + B·f when g = G·f + K·q + C·q' (after ``set``): a body
         whose held force is its inputs' sum plus its own impedance steps with two products."""
         return self.phi + self.gam @ np.hstack([K, C]), self.gam @ G
-
-    def step(self, q: np.ndarray, qd: np.ndarray, g: np.ndarray):
-        """(q, q') at the step's end from (q, q') at its start, g [N or N·m per coordinate] held."""
-        z = self.phi @ np.concatenate([q, qd]) + self.gam @ g
-        return z[:self.n], z[self.n:]

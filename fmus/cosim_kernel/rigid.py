@@ -249,9 +249,8 @@ class RigidBodySlave(PortSlave):
 
     def _step_maps(self, h: float) -> None:
         """The step as (q, q')_end = W·(q, q', forces, ay_frame) = A·(q, q') + B·forces + w·ay_frame,
-        exact for forces held over it:
-        with the attachments' impedance (K, C) the linear system's exact step, without it the held
-        acceleration's."""
+        exact for forces held over it: with the attachments' impedance (K, C) the linear system's
+        exact step, without it the held acceleration's."""
         M, C, K, stiff, _ = self._effective()
         n = self.n
         if stiff:

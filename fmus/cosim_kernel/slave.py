@@ -132,8 +132,8 @@ class PortSlave(Fmi2Slave):
     def array_output(self, name: str, provider, index: int, depends=(), description: str = "",
                      unit: str | None = None):
         """A real output ``provider()[index]``: the outputs of one provider that one fmi2GetReal asks
-        for are read as one numpy gather (``provider`` returns a float64 array; the same object for
-        every output of the array)."""
+        for are read as one numpy gather (``provider`` returns a float64 array; outputs of the same
+        function, or of the same method of the same object, form one gather)."""
         self._array_outputs[name] = (provider, index)
         self.output(name, lambda: provider()[index], depends, description, unit)
 

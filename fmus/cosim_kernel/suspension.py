@@ -53,9 +53,8 @@ class SuspensionSlave(PortSlave):
             self.array_output(f"deflection_{ax}", out, 4 * i + 3, (f"top.{ax}.x", f"bottom.{ax}.x"),
                               f"extension along {ax}", "m")
         self._imp, self._imp_h = None, None
-        impedance = self.impedance  # one provider object for both terminals: one gather
         for t in ("top", "bottom"):
-            self.impedance_outputs(t, AXES, impedance, kinds="KCB" if self.ACCELERATION else "KC")
+            self.impedance_outputs(t, AXES, self.impedance, kinds="KCB" if self.ACCELERATION else "KC")
         self.initialise()
 
     def initialise(self):
@@ -82,7 +81,6 @@ class SuspensionSlave(PortSlave):
             vec = self._imp = np.array([v for a in AXES for v in self.nets[a].impedance()[:n]])
         return vec
 
-
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
         self._out = None
@@ -98,10 +96,6 @@ class SuspensionSlave(PortSlave):
                 vals += (-f, f, f, d)
             out = self._out = np.array(vals)
         return out
-
-    def force(self, ax: str) -> float:
-        """Element force along ``ax`` [N], tension positive."""
-        return float(self.outputs()[4 * AXES.index(ax) + 2])
 
     def do_step(self, current_time, step_size):
         u = self.u
