@@ -328,6 +328,31 @@ class LinearRailVehicle:
             j += m
         return A
 
+    def h2_norm(self, V, output, wheel=None) -> float:
+        """H2 norm of the transfer function from the vertical profile under one wheel ``wheel`` =
+        (wheelset, +1 left | −1 right) to the velocity of coordinate ``output`` (body, coord): the
+        002 paper's J1 for (car body, z).  ``wheel`` None: the same profile under every wheel at
+        once.  A contact pushes its wheelset with kz·z_r per wheel (no contact damping)."""
+        from scipy.linalg import solve_continuous_lyapunov
+
+        A = self.state_matrix(V)
+        M, _, _ = self.matrices(V)
+        n = len(M)
+        f = np.zeros(n)
+        for w, p in self.contacts:
+            assert not p.get("cz"), "h2_norm: contact damping would need the profile's rate"
+            for side in (1.0, -1.0):
+                if wheel is None or wheel == (w, side):
+                    f[self.index[(w, "z")]] += p["kz"]
+                    f[self.index[(w, "roll")]] += side * p["kz"] * p["a"]
+        B = np.zeros(A.shape[0])
+        B[n:2 * n] = np.linalg.solve(M, f)
+        C = np.zeros(A.shape[0])
+        C[n + self.index[output]] = 1.0
+        assert np.linalg.eigvals(A).real.max() < 0, "h2_norm: the model is unstable at this speed"
+        P = solve_continuous_lyapunov(A, -np.outer(B, B))
+        return float(np.sqrt(C @ P @ C))
+
     def response(self, V, q0: dict, t):
         """Free response q(t) (rows: times) from initial displacements q0 {(body, coord): value}."""
         A = self.state_matrix(V)

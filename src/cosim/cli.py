@@ -101,7 +101,13 @@ def _cmd_vehicle(args) -> int:
     from cosim.vehicles import rail as vehicles
 
     if args.kind == "train":
-        orch = vehicles.train_002(args.cars, args.layout or "S1", args.speed or 80.0, args.track)
+        from cosim.vehicles import designs_002
+
+        if args.design and args.layout:
+            raise CosimError("--layout and --design: give one of them")
+        layout = designs_002.read_design(args.design) if args.design else (args.layout or "S1")
+        orch = vehicles.train_002(args.cars, layout, args.speed or 80.0, args.track,
+                                  vertical_step=args.vertical_step or 0.0)
     elif args.kind == "four-axle":
         orch = vehicles.four_axle_003(args.layout or "S1", args.conicity, args.speed or 33.5, args.track)
     else:
@@ -374,7 +380,13 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("kind", choices=["train", "four-axle", "restrained-wheelset"])
     w.add_argument("-o", "--output", required=True)
     w.add_argument("--cars", type=COUNT, default=1, help="train: number of cars")
-    w.add_argument("--layout", help="train: S1, S2, MS1; four-axle: S1, S1_a, S1_b, S2, S3, S4")
+    w.add_argument("--layout", help="train: S1, S2, MS1 (002 Table 4), S1-T4, S2-T5, MS1-T5, or LAYOUT@Q_LOC "
+                                    "items joined by '+' with the paper's Table 3 values (S2@Q_sx, MS1@Q_sy); "
+                                    "four-axle: S1, S1_a, S1_b, S2, S3, S4")
+    w.add_argument("--design", help="train: a JSON design file, {\"Q_sx\": {\"layout\": \"S2\", \"c\": 1e5, "
+                                    "\"b\": 5000}, ...}; locations left out keep the Table 2 S1 defaults")
+    w.add_argument("--vertical-step", type=POSITIVE, help="train: the rail under the leading left wheel rises "
+                                                          "this much [m] at t = 0 (input of the 002 paper's J1)")
     w.add_argument("--conicity", type=float, default=0.5, help="four-axle: wheel conicity")
     w.add_argument("--speed", type=POSITIVE, help="forward speed [m/s] (default: the paper's)")
     w.add_argument("--track", help="track CSV (relative to the output file); default: ideal straight track")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import jsonschema
 
+from cosim.coupling.impedance import is_impedance
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
 from cosim.files import read_text
@@ -327,13 +328,20 @@ def _port_members_deep(info: FmuInfo, port: str) -> list[str]:
 
 def _expand_connections(orch: Orchestration) -> None:
     driven = orch.driven_by
+    by_port = {}  # force/impedance inputs a port connection drives: elements in parallel at one point add up
 
-    def add(sources, target, where):
+    def add(sources, target, where, port=False):
+        additive = port and (target.endswith(".F") or is_impedance(target.split(".", 1)[1]))
+        if additive and target in by_port:
+            by_port[target].sources.extend(sources)
+            return
         if target in driven:
             raise CosimError(f"{orch.path}: {where}: input {target!r} is already driven by {driven[target]}; "
                              f"an input takes one connection (give a list in 'from' to sum outputs)")
         driven[target] = where
         orch.connections.append(Connection(list(sources), target, where))
+        if additive:
+            by_port[target] = orch.connections[-1]
 
     for i, c in enumerate(orch.raw["connections"]):
         base = f"connections[{i}]"
@@ -389,10 +397,10 @@ def _port_connection(orch, base, a_inst, a_port, b_inst, b_port, add):
     made = 0
     for q in sorted(set(a) & set(b)):
         if a[q] == "output" and b[q] == "input":
-            add([f"{a_inst}.{a_port}.{q}"], f"{b_inst}.{b_port}.{q}", base)
+            add([f"{a_inst}.{a_port}.{q}"], f"{b_inst}.{b_port}.{q}", base, port=True)
             made += 1
         elif b[q] == "output" and a[q] == "input":
-            add([f"{b_inst}.{b_port}.{q}"], f"{a_inst}.{a_port}.{q}", base)
+            add([f"{b_inst}.{b_port}.{q}"], f"{a_inst}.{a_port}.{q}", base, port=True)
             made += 1
     if not made:
         raise CosimError(f"{orch.path}: {base}: ports {a_inst}.{a_port} and {b_inst}.{b_port} have no "

@@ -32,6 +32,22 @@ def j1(body_acceleration) -> float:
     return rms(body_acceleration)
 
 
+def settling_time(t, y, final: float | None = None, fraction: float = 0.02) -> float:
+    """Settling time [s] of an impulse or free response (002 paper): the last time |y − y(∞)| is
+    at least ``fraction`` of max |y|, from the start of the window."""
+    from cosim.review.metrics import settling_time as ts
+
+    return ts(t, y, final, fraction)
+
+
+def h2_step(t, y, step: float) -> float:
+    """H2 norm from a step input of height ``step`` to the integral of ``y`` (002 J1: y the car
+    body's vertical acceleration [m/s²] after a vertical track step of ``step`` m)."""
+    from cosim.review.metrics import h2_norm_from_step
+
+    return h2_norm_from_step(t, y, step)
+
+
 def _era(Y: np.ndarray, dt: float, rows: int, tol: float, max_order: int = 40):
     """Eigensystem realisation of free-response samples Y (N, p): continuous poles [1/s]."""
     N, p = Y.shape

@@ -25,6 +25,7 @@ METRICS = {
     "working_space_peak": (1, "m", "suspension working space: peak |relative displacement|"),
     "working_space_rms": (1, "m", "suspension working space: RMS relative displacement"),
     "settling_time": (1, "s", "settling time, 2 % of the maximum (002 paper)"),
+    "h2_step": (1, "", "H2 norm from a step of @step=height to the signal's integral (002 J1 from body z.a)"),
     "sum_y": (None, "N", "peak wheelset ΣY, 2 m moving average (@axle_load=N, speed=m/s; default the track's)"),
     "sum_y_ratio": (None, "", "peak ΣY over the GM/TT0088 limit W/3 + 10 kN (@axle_load=N)"),
     "wear_number": (4, "N", "mean wear number Tγ = Tx·γx + Ty·γy (signals Tx, γx, Ty, γy)"),
@@ -126,6 +127,11 @@ def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
         elif n == "settling_time":
             tu = t[0] + dt * np.arange(xs[0].size)
             v = metrics.settling_time(tu, xs[0], p.get("final"))
+        elif n == "h2_step":
+            if "step" not in p:
+                raise CosimError(f"metric {spec.text!r}: give the input step's height, e.g. @step=0.01 [m]")
+            tu = t[0] + dt * np.arange(xs[0].size)
+            v = metrics.h2_norm_from_step(tu, xs[0], p["step"])
         elif n in ("sum_y", "sum_y_ratio"):
             if "axle_load" not in p:
                 raise CosimError(f"metric {spec.text!r}: give the static axle load, e.g. @axle_load=96000 [N]")

@@ -164,6 +164,26 @@ def settling_time(t, y, y_final: float | None = None, fraction: float = 0.02) ->
     return float(t[last + 1] - t[0])
 
 
+def h2_norm_from_step(t, y, step: float, tail: float = 0.1, tolerance: float = 1e-3) -> float:
+    """H2 norm of the system from an input u to an output w, from y = dw/dt logged after a step of
+    ``step`` in u at ``t[0]``: y/step is then the impulse response of u → w, and ‖T‖₂ = √∫(y/step)² dt
+    (trapezoid).  The 002 paper's J1 is this norm from the track's vertical profile [m] to the car
+    body's vertical velocity [m/s]: y the body's vertical acceleration [m/s²] after a vertical step.
+    Raises ValueError when the response has not decayed: more than ``tolerance`` of the integral
+    in the last ``tail`` of the record."""
+    if not step:
+        raise ValueError("the step height must not be 0")
+    t = np.asarray(t, dtype=float)
+    g = (np.asarray(y, dtype=float) / float(step)) ** 2
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(t))])
+    total = float(cum[-1])
+    late = total - float(np.interp(t[-1] - tail * (t[-1] - t[0]), t, cum))
+    if total > 0.0 and late > tolerance * total:
+        raise ValueError(f"the response has not decayed by t = {t[-1]:g} s ({100 * late / total:.2g} % of the "
+                         f"integral in the last {100 * tail:g} % of the record); run longer")
+    return float(np.sqrt(total))
+
+
 def dynamic_tyre_load(force, static: float = 0.0) -> float:
     """Dynamic tyre load [N]: RMS of the tyre force [N] about its static value ``static`` [N]
     (cosim's ``tyre.load`` is already the perturbation about static, so static = 0)."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from cosim.errors import CosimError
+from cosim.vehicles.designs_002 import Design, Unit, parse_layout
 from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the FMUs' own kernel
 from cosim.fmu_sources.cosim_kernel.network import NetworkForce
 
@@ -28,15 +29,6 @@ T2 = {"m_c": 8041.3, "m_t": 350.26, "m_w": 1117.9, "I_cx": 31931.0, "I_cy": 3860
       "K_w": 1e6, "f11": 2.212e6, "f12": 3120.0, "f22": 16.0, "f33": 2.563e6, "W": 3.2e4}
 # not printed in the paper: half bogie-centre distance (Manchester benchmark) and half car length
 LC_002, LE_002 = 9.5, 12.5
-# 002 Table 4: S2 at all six locations (c [Ns/m], b [kg]) and MS1 (c_m, b_m, Z_e = num/den)
-S2_TABLE4 = {"px": (450.0, 81.0), "py": (3738.0, 971.0), "pz": (1e5, 5000.0),
-             "sx": (1e5, 0.0), "sy": (13851.0, 0.0), "sz": (1e5, 5000.0)}
-MS1_TABLE4 = {"px": (111.2, 0.4, "4.335e5 1.064e6 3.222e5 / 1 2.034e6 3.698e6"),
-              "py": (47.4, 1628.8, "985.579 532.446 2.158e6 / 1 1.78e5 9.784e4"),
-              "pz": (99987.9, 4999.5, "1397.327 4.786e4 1.308e7 / 1 3.47e5 1.184e7"),
-              "sx": (99563.7, 0.0, "190.294 158.817 1.676e6 / 1 7.76e5 6.56e5"),
-              "sy": (8.8, 4.7, "2.337e4 9.938e5 5.456e6 / 1 5.521e4 2.058e6"),
-              "sz": (99670.5, 4999.9, "1.605e5 2.176e6 5.989e6 / 1 4.925e4 4.32e5")}
 COUPLER_002 = {"K_by": 20e3, "h_k": 0.75, "C_by": 50e3, "h_c": 1.5}
 
 SIDES = ("l", "r")
@@ -61,14 +53,17 @@ def _track_inputs(inputs: list, rail: str, offset: float) -> None:
 
 
 def _suspend(inst: dict, conns: list, name: str, spec: dict, top: str, bottom: str) -> None:
-    """One suspension point: a three-axis ``suspension`` instance (``spec`` is its instance) or,
-    when ``spec`` maps axes to one-axis struts, one strut per axis named ``name`` + axis."""
+    """One suspension point: a three-axis ``suspension`` instance (``spec`` is its instance), one-axis
+    struts (``spec`` maps axes to them, each named ``name`` + axis), or both (the key ``"all"`` holds
+    the three-axis instance, the axes their extra struts in parallel with it)."""
     if "fmu" in spec:
-        inst[name] = spec
-        _connect(conns, top, f"{name}.top")
-        _connect(conns, bottom, f"{name}.bottom")
-        return
+        spec = {"all": spec}
     for ax, strut in spec.items():
+        if ax == "all":
+            inst[name] = strut
+            _connect(conns, top, f"{name}.top")
+            _connect(conns, bottom, f"{name}.bottom")
+            continue
         inst[f"{name}{ax}"] = strut
         _connect(conns, f"{top}.{ax}", f"{name}{ax}.top.z")
         _connect(conns, f"{bottom}.{ax}", f"{name}{ax}.bottom.z")
@@ -157,31 +152,54 @@ def restrained_wheelset(speed: float = 60.0, kx: float = 4e5, ky: float = 2e5, c
 
 
 # --- the 002 car and trains ---------------------------------------------------------------------
-def _suspension_002(layout: str):
-    def one(loc: str):
+def _mechatronic(unit: Unit, k: float) -> dict:
+    extra = {n: v for n, v in (("b", unit.b), ("c", unit.c)) if v}  # the MS2-MS4 layouts' own elements
+    return {"fmu": "mechatronic", "parameters": {"layout": unit.layout, "k": k, "c_m": unit.c_m, "b_m": unit.b_m,
+                                                 **extra, "circuit1": unit.z_e}}
+
+
+def _suspension_002(design: Design):
+    """The suspension points of one level (``p`` or ``s``) for a design: a three-axis suspension
+    with each axis's spring and network, and one-axis mechatronic struts where the design has them
+    (all three axes mechatronic: one strut per axis, spring included, as in 002 Table 4's MS1)."""
+    def network(loc: str, unit: Unit | None):
         K, C = T2[f"K_{loc}"], T2[f"C_{loc}"]
-        if layout == "S1":
+        if unit is None:
             return "S1", {"k": K, "c": C}
-        if layout == "S2":
-            c, b = S2_TABLE4[loc]
-            return "S2", {"k": K, "c": c, "b": b}
-        raise CosimError(f"--layout {layout!r}: expected S1, S2 or MS1")
+        if unit.mechatronic:
+            return "S1", {"k": K, "c": 0.0}  # the unit's strut is in parallel, without the spring
+        values = {"k": K, "c": unit.c} | ({"b": unit.b} if unit.layout != "S1" else {})
+        return unit.layout, values
 
     def make(level: str) -> dict:
-        if layout == "MS1":
-            out = {}
-            for ax in AXES:
-                c_m, b_m, tf = MS1_TABLE4[f"{level}{ax}"]
-                out[ax] = {"fmu": "mechatronic", "parameters": {"layout": "MS1", "k": T2[f"K_{level}{ax}"],
-                                                                "c_m": c_m, "b_m": b_m, "circuit1": f"tf: {tf}"}}
-            return out
-        return _three_axis({ax: one(f"{level}{ax}") for ax in AXES})
+        units = {ax: design.units.get(f"{level}{ax}") for ax in AXES}
+        mech = {ax: u for ax, u in units.items() if u is not None and u.mechatronic}
+        if len(mech) == 3:
+            return {ax: _mechatronic(u, T2[f"K_{level}{ax}"]) for ax, u in mech.items()}
+        out = {"all": _three_axis({ax: network(f"{level}{ax}", u) for ax, u in units.items()})}
+        out.update({ax: _mechatronic(u, 0.0) for ax, u in mech.items()})
+        return out
     return make
 
 
-def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str | None = None,
-              stop_time: float = 4.0, step_size: float = 2e-3) -> dict:
-    """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers."""
+def _what(design: Design) -> str:
+    """The design in words, for the orchestration's description."""
+    named = {"S1": "S1 (spring || damper) at all six locations with the Table 2 defaults",
+             "S2": "S2 (spring || damper || inerter) at all six locations with the Table 4 values",
+             "MS1": "MS1 (spring || mechatronic unit, Z_e as a transfer function) at all six locations, Table 4"}
+    if design.name in named:
+        return named[design.name]
+    at = ", ".join(f"{u.layout} at Q_{loc}" for loc, u in design.units.items())
+    return f"design {design.name} ({design.source}: {at}; S1 with the Table 2 defaults elsewhere)"
+
+
+def train_002(cars: int = 1, layout: "str | Design" = "S1", speed: float = 80.0, track: str | None = None,
+              stop_time: float = 4.0, step_size: float = 2e-3, vertical_step: float = 0.0) -> dict:
+    """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers, with
+    the suspension design ``layout`` (a name or item list of :func:`designs_002.parse_layout`, or a
+    :class:`Design`).  ``vertical_step`` [m]: instead of the track's vertical profile, every wheelset
+    rises by that step at the start, all at once (the input of the paper's comfort index J1)."""
+    design = layout if isinstance(layout, Design) else parse_layout(layout)
     if cars < 1:
         raise CosimError(f"--cars {cars}: expected at least 1 car")
     geo = {"Lc": LC_002, "L1": T2["L1"]}
@@ -196,7 +214,7 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
     inst, conns, inputs = {}, [], []
     prefixes = [f"c{n + 1:02d}_" if cars > 1 else "" for n in range(cars)]
     for n, p in enumerate(prefixes):
-        _car(inst, conns, inputs, p, -n * 2 * LE_002, geo, bodies, contact, _suspension_002(layout))
+        _car(inst, conns, inputs, p, -n * 2 * LE_002, geo, bodies, contact, _suspension_002(design))
     for n in range(cars - 1):
         a, b = prefixes[n], prefixes[n + 1]
         inst[f"cpk{n + 1}"] = {**_strut("k", k=COUPLER_002["K_by"]), "description": "coupler spring (002 Fig. 4)"}
@@ -205,10 +223,7 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
         _connect(conns, f"{b}body.front_k.y", f"cpk{n + 1}.bottom.z")
         _connect(conns, f"{a}body.rear_c.y", f"cpc{n + 1}.top.z")
         _connect(conns, f"{b}body.front_c.y", f"cpc{n + 1}.bottom.z")
-    what = {"S1": "S1 (spring || damper) at all six locations with the Table 2 defaults",
-            "S2": "S2 (spring || damper || inerter) at all six locations with the Table 4 values",
-            "MS1": "MS1 (spring || mechatronic unit, Z_e as a transfer function) at all six locations, Table 4"}
-    doc = (f"The 002 paper's 31-DOF car (car body, two bogies, four wheelsets; Table 2), {what[layout]}"
+    doc = (f"The 002 paper's 31-DOF car (car body, two bogies, four wheelsets; Table 2), {_what(design)}"
            + (f", {cars} cars joined by lateral couplers (K_by 20 kN/m at 0.75 m, C_by 50 kNs/m at 1.5 m)"
               if cars > 1 else "")
            + ". Not printed in the paper and taken here: bogie centres at ±9.5 m (Manchester benchmark), car "
@@ -224,7 +239,24 @@ def train_002(cars: int = 1, layout: str = "S1", speed: float = 80.0, track: str
             "track": {"speed": speed, "inputs": inputs}, "log": _log(prefixes)}
     if track:
         orch["track"]["file"] = track
+    if vertical_step:
+        _vertical_step(orch, vertical_step)
     return orch
+
+
+def _vertical_step(orch: dict, height: float) -> None:
+    """The rail under the leading wheelset's left wheel rises by ``height`` [m] at the start time
+    (its contact's profile z = height/2 and cross-level = height, not the track's): the input of
+    the 002 paper's J1, the H2 norm from one wheel's vertical profile to the car body's vertical
+    velocity (``cosim review LOG --metric h2_step:body.cog.z.a@step=HEIGHT``)."""
+    rail = next(i["to"].split(".")[0] for i in orch["track"]["inputs"] if i["to"].endswith(".irr.z"))
+    orch["track"]["inputs"] = [i for i in orch["track"]["inputs"]
+                               if i["to"] not in (f"{rail}.irr.z", f"{rail}.irr.cl")]
+    orch["sources"] = {"step_z": {"to": f"{rail}.irr.z.x", "kind": "step", "value": height / 2, "at": 0.0},
+                       "step_cl": {"to": f"{rail}.irr.cl.x", "kind": "step", "value": height, "at": 0.0}}
+    orch["description"] += (f" Input: the rail under the leading wheelset's left wheel rises {1e3 * height:g} mm "
+                            f"at t = 0 (the 002 paper's J1 = the H2 norm from one wheel's vertical profile to "
+                            f"the car body's vertical velocity: metric h2_step of body.cog.z.a).")
 
 
 # --- the 003 four-axle vehicle ------------------------------------------------------------------
