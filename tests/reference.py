@@ -333,7 +333,7 @@ class LinearRailVehicle:
         (wheelset, +1 left | −1 right) to the velocity of coordinate ``output`` (body, coord): the
         002 paper's J1 for (car body, z).  ``wheel`` None: the same profile under every wheel at
         once.  A contact pushes its wheelset with kz·z_r per wheel (no contact damping)."""
-        from scipy.linalg import solve_continuous_lyapunov
+        from scipy.linalg import matrix_balance, solve_continuous_lyapunov
 
         A = self.state_matrix(V)
         M, _, _ = self.matrices(V)
@@ -350,6 +350,8 @@ class LinearRailVehicle:
         C = np.zeros(A.shape[0])
         C[n + self.index[output]] = 1.0
         assert np.linalg.eigvals(A).real.max() < 0, "h2_norm: the model is unstable at this speed"
+        A, (s, _) = matrix_balance(A, permute=False, separate=True)  # circuit states are stiff: balance first
+        B, C = B / s, C * s
         P = solve_continuous_lyapunov(A, -np.outer(B, B))
         return float(np.sqrt(C @ P @ C))
 

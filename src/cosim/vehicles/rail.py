@@ -182,6 +182,17 @@ def _suspension_002(design: Design):
     return make
 
 
+def _extrapolation(design: Design, h: float) -> int:
+    """Quadratic extrapolation of the coupling signals, unless a primary vertical damper without
+    inertance ties the light bogie's roll (I_tx 118 kg·m²) to the wheelsets so hard that the
+    quadratic's loop gain (7× the constant hold's, linear: 3×) breaks the coupling: when
+    4·c_pz·b1²·h / (I_tx + 4·b_pz·b1²) > 4 (002 Table 4's S1, c_pz 100 kNs/m: 6.8 at 2 ms), linear."""
+    u = design.units.get("pz")
+    c, b = (T2["C_pz"], 0.0) if u is None else ((u.c_m + u.c, u.b_m + u.b) if u.mechatronic else (u.c, u.b))
+    b1 = T2["b1"]
+    return 1 if 4 * c * b1 * b1 * h / (T2["I_tx"] + 4 * b * b1 * b1) > 4 else 2
+
+
 def _what(design: Design) -> str:
     """The design in words, for the orchestration's description."""
     named = {"S1": "S1 (spring || damper) at all six locations with the Table 2 defaults",
@@ -235,7 +246,7 @@ def train_002(cars: int = 1, layout: "str | Design" = "S1", speed: float = 80.0,
              "wheelsets' lateral peaks agree within 1.5 % (0.4 % at 1 ms) and V_cr within 0.2 %.")
     orch = {"description": doc, "instances": inst, "connections": conns, "start_time": 0.0,
             "stop_time": stop_time, "step_size": step_size,
-            "algorithm": {"name": "auto", "extrapolation": 2},
+            "algorithm": {"name": "auto", "extrapolation": _extrapolation(design, step_size)},
             "track": {"speed": speed, "inputs": inputs}, "log": _log(prefixes)}
     if track:
         orch["track"]["file"] = track

@@ -1,0 +1,148 @@
+"""Write docs/results/002.md: the 002 paper's designs, paper beside cosim.
+
+    python docs/results/make_002.py [--cars 1,2,4,8,12] [--workers 2]
+
+For every printed design (002 Tables 3, 4, 5): the critical speed from cosim's time-domain search
+(single car, 3 s trials at the generated step, 2 workers) and from the eigenvalues of the monolithic
+linear model of the same equations (tests/reference.py, written separately from the FMUs); J1 from
+a co-simulated 1 mm step under one wheel and from the model's H2 norm; V_cr of trains of 1 to 12
+cars from the model's eigenvalues.  Takes about 5 minutes on 2 cores (most of it the 8- and 12-car
+eigenvalue searches).
+"""
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+import reference as ref  # noqa: E402  (the independent monolithic model)
+
+from cosim.logs import read  # noqa: E402
+from cosim.review import metrics  # noqa: E402
+from cosim.run import simulate  # noqa: E402
+from cosim.studies import critical_speed  # noqa: E402
+from cosim.vehicles import designs_002 as D  # noqa: E402
+from cosim.vehicles import rail  # noqa: E402
+
+KMH = 3.6
+TABLE3 = ["S2@Q_py", "S2@Q_pz", "S2@Q_sx", "S2@Q_sz"] + [f"MS1@Q_{x}" for x in D.LOCATIONS]
+ALL = ["S1-T4", "S2", "MS1", "S2-T5", "MS1-T5"]
+# 002 Figs. 5-6 as printed in the text: V_cr [km/h] of 1 and 12 cars
+PAPER_TRAINS = {"S2": (2846.0, 1727.7), "MS1": (3754.0, 1179.4), "S2-T5": (606.0, 582.1), "MS1-T5": (1675.9, 841.7)}
+
+
+def eig_vcr(orch, lo=40.0, hi=420.0, n=24, tol=1e-5):
+    """Lowest speed where the model's largest real part of the eigenvalues crosses zero [m/s]."""
+    veh = ref.rail_vehicle_from_orchestration(orch)
+    grow = lambda V: np.linalg.eigvals(veh.state_matrix(V)).real.max()  # noqa: E731
+    grid = np.linspace(lo, hi, n)
+    prev = grow(grid[0])
+    for a, b in zip(grid[:-1], grid[1:]):
+        gb = grow(b)
+        if prev < 0 <= gb:
+            while b - a > tol * a:
+                m = 0.5 * (a + b)
+                a, b = (m, b) if grow(m) < 0 else (a, m)
+            return 0.5 * (a + b)
+        prev = gb
+    return None
+
+
+def cosim_vcr(layout, v_eig, tmp, workers):
+    orch = rail.train_002(1, layout, stop_time=3.0)
+    path = Path(tmp) / f"{layout.replace('@', '_')}.json"
+    path.write_text(json.dumps(orch))
+    res = critical_speed.search(path, 0.9 * v_eig, 1.1 * v_eig, points=3, workers=workers)
+    return res.v_cr, len(res.trials)
+
+
+def j1(layout, tmp):
+    orch = rail.train_002(1, layout, speed=30.0, stop_time=8.0, vertical_step=1e-3)
+    orch["log"] = {"signals": ["body.cog.z.*"], "decimation": 1}
+    path = Path(tmp) / f"j1_{layout}.json"
+    path.write_text(json.dumps(orch))
+    log = read(simulate(path, output=Path(tmp) / f"j1_{layout}.mcap").log_path)
+    got = metrics.h2_norm_from_step(log.time, log["body.cog.z.a"], 1e-3)
+    try:
+        want = ref.rail_vehicle_from_orchestration(orch).h2_norm(30.0, ("body", "z"), ("ws1", 1.0))
+    except AssertionError:
+        want = float("nan")
+    return got, want
+
+
+def pct(a, b):
+    return "—" if a is None or b is None else f"{100 * (a / b - 1):+.1f} %"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cars", default="1,2,4,8,12")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "results" / "002.md"))
+    args = ap.parse_args()
+    t_start = time.time()
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        base = eig_vcr(rail.train_002(1, "S1"))
+        base_cosim, _ = cosim_vcr("S1", base, tmp, args.workers)
+        rows = []
+        for layout in ["S1"] + TABLE3 + ALL:
+            v_eig = base if layout == "S1" else eig_vcr(rail.train_002(1, layout))
+            v_co, n = (base_cosim, 0) if layout == "S1" else cosim_vcr(layout, v_eig, tmp, args.workers)
+            d = D.DESIGNS.get(layout) or D.parse_layout(layout)
+            loc = layout.split("@Q_")[1] if "@" in layout else None
+            paper_ref = D.TABLE3_S1_KMH.get(loc) if loc else None
+            rows.append((layout, d, d.v_cr_kmh, pct(d.v_cr_kmh, paper_ref), v_eig, v_co, pct(v_co, base_cosim)))
+            print(layout, v_eig, v_co, flush=True)
+        j1_rows = [(lay, *j1(lay, tmp)) for lay in ("S1", "S2-T5", "MS1-T5")]
+        trains = {}
+        cars = [int(c) for c in args.cars.split(",")]
+        for layout in ("S1", "S2", "MS1", "S2-T5", "MS1-T5"):
+            trains[layout] = [eig_vcr(rail.train_002(n, layout)) for n in cars]
+            print(layout, trains[layout], flush=True)
+    out.append(_document(rows, j1_rows, trains, cars, base, base_cosim, time.time() - t_start))
+    Path(args.output).write_text("\n".join(out))
+    print(f"wrote {args.output}")
+
+
+def _document(rows, j1_rows, trains, cars, base, base_cosim, wall):
+    L = ["# The 002 paper's inerter designs: paper and cosim", "",
+         f"Written by `python docs/results/make_002.py` on {time.strftime('%Y-%m-%d')} "
+         f"({platform.machine()}, Python {platform.python_version()}, {wall / 60:.0f} min). "
+         "cosim: the time-domain critical speed of the co-simulated car (`cosim critical-speed`, 3 s "
+         "trials, 2 ms under `auto`, a 3 mm lateral disturbance of the leading wheelset, bracket ±10 % "
+         "about the eigenvalue speed); model: the eigenvalues of the monolithic linear model of the "
+         "same equations (`tests/reference.py`, written apart from the FMUs). Change: against the S1 "
+         "car of the same model (paper: its Table 3 S1 entry at the same location, S1 with that "
+         "location's damper optimised; cosim: the Table 2 car).", "",
+         "## Critical speed, single car", "",
+         "| design | where the paper prints it | paper V_cr km/h | paper change | cosim V_cr km/h | model km/h "
+         "| cosim − model | cosim change |", "|---|---|---|---|---|---|---|---|"]
+    for layout, d, paper, paper_chg, v_eig, v_co, chg in rows:
+        L.append(f"| `{layout}` | {d.source} | {paper if paper else '—'} | {paper_chg} | "
+                 f"{v_co * KMH:.1f} | {v_eig * KMH:.1f} | {pct(v_co, v_eig)} | {chg} |")
+    L += ["", "## Comfort J1 (H2 norm, one wheel's vertical profile → car-body vertical velocity)", "",
+          "| design | paper | model (Lyapunov) | cosim (1 mm step, 2 ms, 8 s) | cosim − model |",
+          "|---|---|---|---|---|"]
+    for layout, got, want in j1_rows:
+        d = D.DESIGNS[layout]
+        paper = {"S1": 12.4934}.get(layout, d.j1)
+        L.append(f"| `{layout}` | {paper} | {want:.4f} | {got:.4f} | {pct(got, want)} |")
+    L += ["", "## Critical speed of trains (model eigenvalues, km/h)", "",
+          "| design | " + " | ".join(f"{n} car{'s' if n > 1 else ''}" for n in cars) + " | change 1 → "
+          f"{cars[-1]} | paper 1 → 12 cars |", "|---|" + "---|" * (len(cars) + 2)]
+    for layout, vs in trains.items():
+        p = PAPER_TRAINS.get(layout)
+        L.append(f"| `{layout}` | " + " | ".join("—" if v is None else f"{v * KMH:.1f}" for v in vs)
+                 + f" | {pct(vs[-1], vs[0])} | " + (f"{p[0]} → {p[1]} ({pct(p[1], p[0])})" if p else "—") + " |")
+    return "\n".join(L) + "\n"
+
+
+if __name__ == "__main__":
+    main()
