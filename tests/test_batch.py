@@ -224,3 +224,38 @@ def test_local_runner_and_dask_cluster_give_identical_metrics(tmp_path, built_fm
     assert by_seed[1] != by_seed[2]  # the seed really changes the road
     road = (tmp_path / "local" / "runs" / local.rows[0]["run"] / "track.csv").read_text()
     assert '"seed": 1' in road
+
+
+def test_a_critical_speed_batch_locally_and_on_dask_matches_the_eigenvalues(tmp_path, built_fmus):
+    """Each batch point a critical-speed search (the restrained wheelset at two longitudinal
+    stiffnesses): V_cr within 2 % of the two-DOF eigenvalues, the same on a Dask LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    from cosim.studies import batch as batch_mod
+    from cosim.vehicles import rail
+
+    orch = rail.restrained_wheelset()
+    (tmp_path / "wheelset.json").write_text(json.dumps(orch))
+    spec = write_batch(tmp_path, orchestration=str(tmp_path / "wheelset.json"), grid={"lon_*.k": [4e5, 2e5]},
+                       critical_speed={"min": 20.0, "max": 150.0, "points": 3})
+    b = batch_mod.load(spec)
+    assert b.metric_names[:2] == ["v_cr", "v_cr_kmh"]
+    local = batch_mod.run(b, tmp_path / "local", workers=2, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        dask = batch_mod.run(b, tmp_path / "dask", scheduler=client, progress=False)
+    w, k, ky = orch["instances"]["wheelset"]["parameters"], orch["instances"]["contact"]["parameters"], 2e5
+    for a, d in zip(local.rows, dask.rows):
+        assert a["status"] == d["status"] == "ok" and a["metrics"] == d["metrics"]
+        kx = a["values"]["lon_*.k"]
+        A = lambda V: reference.wheelset_hunting_matrix(V, w["m"], w["Izz"], k["f11"], k["f33"],  # noqa: E731
+                                                        k["lambda"], k["r0"], k["a"], w["b1"], kx, ky, 0.0, 0.0)
+        v_eig = reference.eigen_critical_speed(A, 5.0, 400.0)
+        assert a["metrics"]["v_cr"] == pytest.approx(v_eig, rel=0.02)
+        assert a["metrics"]["v_cr_kmh"] == pytest.approx(3.6 * a["metrics"]["v_cr"])
+        assert (tmp_path / "local" / "runs" / a["run"] / "critical_speed.json").exists()
+    summary = (tmp_path / "local" / "summary.csv").read_text().splitlines()
+    assert summary[0].split(",")[:4] == ["index", "case", "seed", "lon_*.k"] and "v_cr" in summary[0]
+    with pytest.raises(Exception, match="leave out metrics"):
+        batch_mod.load(write_batch(tmp_path, orchestration=str(tmp_path / "wheelset.json"), metrics=METRICS,
+                                   critical_speed={"min": 20.0, "max": 150.0}))

@@ -31,6 +31,7 @@ SHORTER = [
     ("cosim critical-speed orchestrations/car_002_S1.json", ["--points", "2", "--tolerance", "0.3",
                                                               "--stop-time", "1"]),
     ("cosim critical-speed orchestrations/restrained_wheelset.json", ["--points", "2", "--tolerance", "0.2"]),
+    ("cosim critical-speed out/car_S2_sx.json", ["--points", "2", "--tolerance", "0.3", "--stop-time", "1"]),
 ]
 SHORTER_FILES = {"batch_quarter_car_inerter.json": lambda d: d.update(set={"stop_time": 0.5},
                                                                        grid={"strut.b": [0, 6, 320]})}

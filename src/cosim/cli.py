@@ -251,7 +251,7 @@ def _cmd_batch(args) -> int:
         return 0
     res = batch.run(b, out_dir=args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
                     progress=not args.no_progress)
-    print(batch.format_summary(res, b.value_keys, [m["name"] for m in b.metrics]))
+    print(batch.format_summary(res, b.value_keys, b.metric_names))
     return 1 if res.failed else 0
 
 

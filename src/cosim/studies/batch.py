@@ -13,7 +13,8 @@ BATCH.json (paths relative to the file)::
      "metrics": [{"name": "rms_body_acc", "fn": "rms", "signal": "body.top.z.a", "window": [1, null]}],
      "log": "all" | "metrics",                                   # what each run's MCAP keeps
      "reference": "S1",                                          # a case: adds <metric>_rel columns
-     "derived": {"pys": "2 * bogie1.b1**2 * p1l.k_x"}}           # columns computed from parameters
+     "derived": {"pys": "2 * bogie1.b1**2 * p1l.k_x"},           # columns computed from parameters
+     "critical_speed": {"min": 80, "max": 200, "points": 3, "stop_time": 3}}  # see below
 
 The runs are the product cases × grid × sample × seeds (each factor optional); later factors
 override earlier ones.  With ``reference`` (a case name) the summary also gives each metric
@@ -24,6 +25,11 @@ A value's key is a ``--set`` path or an orchestration JSON path (see
 road, ``run.mcap``, ``result.json``) and ``summary.csv`` / ``summary.parquet`` built from the
 result files.  A re-run skips runs whose result is ``ok`` (and only recomputes their metrics
 from the log when the metric list changed); failed runs are run again.
+
+With ``critical_speed`` (instead of ``metrics``) every run is a critical-speed search of its
+orchestration (:func:`cosim.studies.critical_speed.search`; keys ``min``, ``max`` [m/s],
+``points``, ``tolerance``, ``stop_time`` [s], ``disturbance``, ``signals``, ``workers``: trial
+processes per run, default 1) and its metrics are the columns of :data:`CRITICAL_SPEED_COLUMNS`.
 """
 from __future__ import annotations
 
@@ -44,7 +50,12 @@ from cosim.studies import plan
 from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
 
 KEYS = {"description", "orchestration", "set", "cases", "grid", "sample", "seeds", "seed_parameter", "track",
-        "metrics", "log", "reference", "derived"}
+        "metrics", "log", "reference", "derived", "critical_speed"}
+CRITICAL_SPEED_KEYS = {"min", "max", "points", "tolerance", "stop_time", "disturbance", "signals", "workers"}
+# a critical-speed run's metrics: V_cr [m/s] and [km/h] (NaN when not bracketed), the decay rates at
+# the bracket's ends [1/s], the trials run and those that failed numerically
+CRITICAL_SPEED_COLUMNS = ["v_cr", "v_cr_kmh", "sigma_below", "sigma_above", "trials", "numerical_trials"]
+NOT_RELATIVE = set(CRITICAL_SPEED_COLUMNS) - {"v_cr"}  # no <name>_rel column: only V_cr's ratio means something
 FIXED_COLUMNS = ["index", "case", "seed"]
 TAIL_COLUMNS = ["status", "error", "attempts", "wall_time_s", "run", "log"]
 
@@ -59,10 +70,15 @@ class Batch:
     log_signals: list[str] | None
     value_keys: list[str] = field(default_factory=list)
     reference: list | None = None  # per run: index of its reference run (same point, reference case)
+    critical_speed: dict | None = None  # each run a critical-speed search with these settings
 
     @property
     def metrics_key(self) -> str:
-        return _metrics.key(self.metrics)
+        return _metrics.key(self.metrics + ([{"critical_speed": self.critical_speed}] if self.critical_speed else []))
+
+    @property
+    def metric_names(self) -> list[str]:
+        return CRITICAL_SPEED_COLUMNS if self.critical_speed else [m["name"] for m in self.metrics]
 
 
 @dataclass
@@ -143,6 +159,7 @@ def load(path) -> Batch:
     """Read and check BATCH.json; expand it into runs (the base orchestration is validated once)."""
     path = Path(path)
     spec = plan.read_study(path, "batch", KEYS)
+    study = _critical_speed_spec(spec, f"{path}")
     base = plan.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
     base_raw = plan.absolute_raw(base)
 
@@ -214,7 +231,30 @@ def load(path) -> Batch:
         group = len(runs) // len(case_list)
         ref = names.index(spec["reference"])
         reference = [ref * group + i % group for i in range(len(runs))]
-    return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys, reference)
+    return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys, reference, study)
+
+
+def _critical_speed_spec(spec: dict, where: str) -> dict | None:
+    cs = spec.get("critical_speed")
+    if cs is None:
+        return None
+    where = f"{where}: critical_speed"
+    if spec.get("metrics"):
+        raise CosimError(f"{where}: a critical-speed batch computes its own columns "
+                         f"({', '.join(CRITICAL_SPEED_COLUMNS)}); leave out metrics")
+    if not isinstance(cs, dict) or set(cs) - CRITICAL_SPEED_KEYS:
+        raise CosimError(f"{where}: expected an object with keys from {', '.join(sorted(CRITICAL_SPEED_KEYS))}")
+    for k in ("min", "max"):
+        if isinstance(cs.get(k), bool) or not isinstance(cs.get(k), (int, float)) or cs[k] <= 0:
+            raise CosimError(f"{where}.{k}: expected a speed > 0 [m/s], got {cs.get(k)!r}")
+    if cs["min"] >= cs["max"]:
+        raise CosimError(f"{where}: expected min < max, got {cs['min']} and {cs['max']} m/s")
+    for k, kind in (("points", int), ("workers", int), ("tolerance", float), ("stop_time", float)):
+        v = cs.get(k)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float) if kind is float else int)
+                              or v <= 0):
+            raise CosimError(f"{where}.{k}: expected a positive {'integer' if kind is int else 'number'}, got {v!r}")
+    return dict(cs)
 
 
 def check_signal(signal: str, base, where: str) -> None:
@@ -299,6 +339,9 @@ def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: i
     (out / "batch.json").write_text(json.dumps(batch.spec, indent=2))
     mk = batch.metrics_key
     payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
+    if batch.critical_speed:
+        for p in payloads:
+            p["critical_speed"] = batch.critical_speed
     t0 = time.perf_counter()
     runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
     rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
@@ -306,7 +349,7 @@ def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: i
         row["derived"] = r.extra.get("derived", {})
     result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0,
                          batch.reference)
-    write_summary(result, batch.value_keys, [m["name"] for m in batch.metrics])
+    write_summary(result, batch.value_keys, batch.metric_names)
     return result
 
 
@@ -314,7 +357,8 @@ def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base
           reference: list | None = None):
     """Summary columns and records: index, case, seed, values, metrics (and relative to the
     reference run), status, error, attempts, wall, key, log."""
-    rel = [f"{m}_rel" for m in metric_names] if reference else []
+    relative = [m for m in metric_names if m not in NOT_RELATIVE]
+    rel = [f"{m}_rel" for m in relative] if reference else []
     cols = FIXED_COLUMNS + value_keys + metric_names + rel + TAIL_COLUMNS
     recs = []
     for r in rows:
@@ -329,7 +373,7 @@ def table(rows: list[dict], value_keys: list[str], metric_names: list[str], base
         rec.update({m: r["metrics"].get(m) for m in metric_names})
         if reference:
             ref = rows[reference[r["index"]]]["metrics"]
-            for m in metric_names:
+            for m in relative:
                 a, b = r["metrics"].get(m), ref.get(m)
                 rec[f"{m}_rel"] = a / b if a is not None and b not in (None, 0.0) else None
         rec.update(status=r["status"], error=r["error"], attempts=r["attempts"], wall_time_s=r["wall_time_s"],
@@ -364,7 +408,7 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
 def format_summary(result: BatchResult, value_keys: list[str], metric_names: list[str], limit: int = 40) -> str:
     """Plain-text table of the summary (the first ``limit`` runs) and the totals."""
     cols, recs = table(result.rows, value_keys, metric_names, reference=result.reference)
-    rel = [f"{m}_rel" for m in metric_names] if result.reference else []
+    rel = [f"{m}_rel" for m in metric_names if m not in NOT_RELATIVE] if result.reference else []
     show = ["index", "case", "seed", *value_keys, *metric_names, *rel, "status", "wall_time_s"]
     show = [c for c in show if any(rec[c] not in (None, "") for rec in recs)]
 

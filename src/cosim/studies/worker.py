@@ -55,6 +55,22 @@ def compute_metrics(log_path, specs: list[dict]) -> dict:
     return {spec["name"]: _metrics.evaluate(spec, log) for spec in specs}
 
 
+def critical_speed_metrics(orch_path: Path, sets: list[str], cs: dict, run_dir: Path) -> dict:
+    """A critical-speed search of one batch run; its result is also kept as ``critical_speed.json``."""
+    from cosim.studies import critical_speed
+
+    res = critical_speed.search(orch_path, cs["min"], cs["max"], points=cs.get("points", 6),
+                                tolerance=cs.get("tolerance", 0.005), workers=cs.get("workers", 1), sets=sets,
+                                disturbance=cs.get("disturbance"), signals=cs.get("signals"),
+                                stop_time=cs.get("stop_time"))
+    write_json_durably(run_dir / "critical_speed.json", res.to_dict())
+    nan = float("nan")
+    return {"v_cr": nan if res.v_cr is None else res.v_cr, "v_cr_kmh": nan if res.v_cr is None else 3.6 * res.v_cr,
+            "sigma_below": nan if res.sigma_below is None else res.sigma_below,
+            "sigma_above": nan if res.sigma_above is None else res.sigma_above,
+            "trials": len(res.trials), "numerical_trials": sum(t.numerical is not None for t in res.trials)}
+
+
 def execute(payload: dict, attempt: int = 1) -> dict:
     """Run one payload in this process; return (and write) its result row."""
     from cosim import tracks as _track
@@ -79,8 +95,11 @@ def execute(payload: dict, attempt: int = 1) -> dict:
             raw["track"] = dict(raw["track"], file=str(Path(path).resolve()))
         orch_path = run_dir / "orchestration.json"
         orch_path.write_text(json.dumps(raw, indent=2))
-        simulate(orch_path, output=log_path, sets=payload["sets"])
-        metrics = compute_metrics(log_path, payload["metrics"])
+        if payload.get("critical_speed"):
+            metrics = critical_speed_metrics(orch_path, payload["sets"], payload["critical_speed"], run_dir)
+        else:
+            simulate(orch_path, output=log_path, sets=payload["sets"])
+            metrics = compute_metrics(log_path, payload["metrics"])
     except CosimError as e:
         status, error = "failed", str(e)
     except Exception as e:  # an FMU or library failure: recorded, the batch goes on

@@ -71,12 +71,13 @@ def _suspend(inst: dict, conns: list, name: str, spec: dict, top: str, bottom: s
 
 def _three_axis(per_axis: dict) -> dict:
     """A ``suspension`` instance from {axis: (network, {element: value})}; ``suspension_inerter``
-    when a network passes acceleration straight through (an inerter in a parallel branch)."""
+    when a network can pass acceleration straight through (an inerter in a parallel branch, even
+    at b = 0: a batch may set it)."""
     params, direct = {}, False
     for ax, (network, values) in per_axis.items():
         params[f"network_{ax}"] = network
         params.update({f"{k}_{ax}": v for k, v in values.items()})
-        direct |= NetworkForce(network, values).uses_acceleration
+        direct |= NetworkForce(network, {k: 1.0 if k.startswith("b") else v for k, v in values.items()}).uses_acceleration
     return {"fmu": "suspension_inerter" if direct else "suspension", "parameters": params}
 
 
