@@ -109,6 +109,22 @@ def test_settling_time_two_percent():
     assert np.isnan(metrics.settling_time(t, np.sin(t)))  # never settles
 
 
+def test_train_settling_time_and_j0_of_known_responses():
+    """Decaying cosines e^{-t/τ}·cos(ωt): each settles when its envelope falls to 2 %, at τ·ln 50
+    (to within the last crossing of the oscillation); a train settles with its slowest car, J0 is
+    the mean over the speeds (002 eq. 2)."""
+    dt = 1e-3
+    t = np.arange(0, 20, dt)
+    taus = [0.4, 0.9, 1.7]
+    cars = np.column_stack([np.exp(-t / tau) * np.cos(2 * np.pi * 3 * t) for tau in taus])
+    each = [metrics.settling_time(t, cars[:, k], 0.0) for k in range(3)]
+    for got, tau in zip(each, taus):
+        assert tau * np.log(50) - 1 / 3 <= got <= tau * np.log(50) + dt
+    assert metrics.train_settling_time(t, cars) == max(each)
+    assert metrics.j0(each) == pytest.approx(np.mean(each))
+    assert np.isnan(metrics.j0([1.0, float("nan")]))
+
+
 def test_sum_y_moving_average_and_gm_tt0088_limit():
     assert metrics.sum_y_limit(96e3) == pytest.approx(42e3)  # 003 paper: 96 kN axle load, 42 kN limit
     dt, v = 1e-3, 20.0  # 2 m at 20 m/s = 100 samples

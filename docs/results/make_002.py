@@ -76,6 +76,39 @@ def j1(layout, tmp):
     return got, want
 
 
+V_TS = 400.0 / KMH  # the speed of the paper's Fig. 6 c-d settling times [m/s]
+
+
+def model_settling(layout, cars, speed=V_TS, T=80.0, dt=0.01):
+    """The train's settling time in the model: the last car body's lateral displacement to stay
+    within 2 % of its peak after 3 mm of the leading wheelset's (002's t_s of the impulse response)."""
+    from scipy.linalg import expm
+
+    veh = ref.rail_vehicle_from_orchestration(rail.train_002(cars, layout))
+    pre = [f"c{k + 1:02d}_" if cars > 1 else "" for k in range(cars)]
+    A = veh.state_matrix(speed)
+    x = np.zeros(A.shape[0])
+    x[veh.index[(pre[0] + "ws1", "y")]] = 0.003
+    phi, rows = expm(A * dt), [veh.index[(q + "body", "y")] for q in pre]
+    t = np.arange(0.0, T, dt)
+    Y = np.empty((len(t), cars))
+    for n in range(len(t)):
+        Y[n] = x[rows]
+        x = phi @ x
+    return metrics.train_settling_time(t, Y)
+
+
+def cosim_settling(layout, cars, tmp, speed=V_TS, T=25.0):
+    orch = rail.train_002(cars, layout, speed=speed, stop_time=T)
+    pre = [f"c{k + 1:02d}_" if cars > 1 else "" for k in range(cars)]
+    orch["log"] = {"signals": [f"{q}body.cog.y.x" for q in pre], "decimation": 5}
+    path = Path(tmp) / f"ts_{layout}_{cars}.json"
+    path.write_text(json.dumps(orch))
+    first = f"{pre[0]}ws1.y0=0.003"
+    log = read(simulate(path, output=Path(tmp) / f"ts_{layout}_{cars}.mcap", sets=[first]).log_path)
+    return metrics.train_settling_time(log.time, np.column_stack([log[f"{q}body.cog.y.x"] for q in pre]))
+
+
 def pct(a, b):
     return "—" if a is None or b is None else f"{100 * (a / b - 1):+.1f} %"
 
@@ -101,17 +134,22 @@ def main():
             rows.append((layout, d, d.v_cr_kmh, pct(d.v_cr_kmh, paper_ref), v_eig, v_co, pct(v_co, base_cosim)))
             print(layout, v_eig, v_co, flush=True)
         j1_rows = [(lay, *j1(lay, tmp)) for lay in ("S1", "S2-T5", "MS1-T5")]
+        settle = {lay: ([model_settling(lay, n) for n in (1, 2, 4, 8)],
+                        [cosim_settling(lay, n, tmp) for n in (1, 2)]) for lay in ("S2-T5", "MS1-T5")}
+        print("settling", settle, flush=True)
+        j1_cars = {n: ref.rail_vehicle_from_orchestration(rail.train_002(n, "S2-T5")).h2_norm(
+            30.0, ("c01_body" if n > 1 else "body", "z"), ("c01_ws1" if n > 1 else "ws1", 1.0)) for n in (1, 4, 12)}
         trains = {}
         cars = [int(c) for c in args.cars.split(",")]
         for layout in ("S1", "S2", "MS1", "S2-T5", "MS1-T5"):
             trains[layout] = [eig_vcr(rail.train_002(n, layout)) for n in cars]
             print(layout, trains[layout], flush=True)
-    out.append(_document(rows, j1_rows, trains, cars, base, base_cosim, time.time() - t_start))
+    out.append(_document(rows, j1_rows, trains, cars, base, base_cosim, time.time() - t_start, settle, j1_cars))
     Path(args.output).write_text("\n".join(out))
     print(f"wrote {args.output}")
 
 
-def _document(rows, j1_rows, trains, cars, base, base_cosim, wall):
+def _document(rows, j1_rows, trains, cars, base, base_cosim, wall, settle, j1_cars):
     L = ["# The 002 paper's inerter designs: paper and cosim", "",
          f"Written by `python docs/results/make_002.py` on {time.strftime('%Y-%m-%d')} "
          f"({platform.machine()}, Python {platform.python_version()}, {wall / 60:.0f} min). "
@@ -141,6 +179,19 @@ def _document(rows, j1_rows, trains, cars, base, base_cosim, wall):
         p = PAPER_TRAINS.get(layout)
         L.append(f"| `{layout}` | " + " | ".join("—" if v is None else f"{v * KMH:.1f}" for v in vs)
                  + f" | {pct(vs[-1], vs[0])} | " + (f"{p[0]} → {p[1]} ({pct(p[1], p[0])})" if p else "—") + " |")
+    L += ["", "## Settling time at 400 km/h against the number of cars (s)", "",
+          "The train's t_s: the last car body's lateral displacement to stay within 2 % of its peak "
+          "after a 3 mm lateral displacement of the leading wheelset (the paper: \"the impulse "
+          "response\", output not named).", "",
+          "| design | model 1 / 2 / 4 / 8 cars | cosim 1 / 2 cars | paper 1 → 12 cars (Fig. 6 c–d) |",
+          "|---|---|---|---|"]
+    for layout, (model, co) in settle.items():
+        paper = {"S2-T5": "9.9 → 28.5", "MS1-T5": "2.5 → 8.0"}[layout]
+        L.append(f"| `{layout}` | {' / '.join(f'{v:.2f}' for v in model)} | {' / '.join(f'{v:.2f}' for v in co)} "
+                 f"| {paper} |")
+    L += ["", "J1 of car 1 against the number of cars (model, `S2-T5`): "
+          + ", ".join(f"{n} car{'s' if n > 1 else ''} {v:.5f}" for n, v in j1_cars.items())
+          + " (the paper, Fig. 6 e–f: independent of the number of cars)."]
     return "\n".join(L) + "\n"
 
 

@@ -164,6 +164,19 @@ def settling_time(t, y, y_final: float | None = None, fraction: float = 0.02) ->
     return float(t[last + 1] - t[0])
 
 
+def train_settling_time(t, responses, fraction: float = 0.02) -> float:
+    """Settling time [s] of a train: the last of its responses (one per car, columns of
+    ``responses``) to settle, each by :func:`settling_time` about zero."""
+    r = np.asarray(responses, dtype=float).reshape(len(t), -1)
+    return float(max(settling_time(t, r[:, k], 0.0, fraction) for k in range(r.shape[1])))
+
+
+def j0(settling_times) -> float:
+    """002 eq. 2: J0 = the mean settling time [s] over the speeds (one t_s per speed); NaN if
+    any response did not settle."""
+    return float(np.mean(np.asarray(settling_times, dtype=float)))
+
+
 def h2_norm_from_step(t, y, step: float, tail: float = 0.1, tolerance: float = 1e-3) -> float:
     """H2 norm of the system from an input u to an output w, from y = dw/dt logged after a step of
     ``step`` in u at ``t[0]``: y/step is then the impulse response of u → w, and ‖T‖₂ = √∫(y/step)² dt
