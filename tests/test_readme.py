@@ -34,7 +34,9 @@ SHORTER = [
     ("cosim critical-speed out/car_S2_sx.json", ["--points", "2", "--tolerance", "0.3", "--stop-time", "1"]),
 ]
 SHORTER_FILES = {"batch_quarter_car_inerter.json": lambda d: d.update(set={"stop_time": 0.5},
-                                                                       grid={"strut.b": [0, 6, 320]})}
+                                                                       grid={"strut.b": [0, 6, 320]}),
+                 "batch_002_table3.json": lambda d: d.update(cases=d["cases"][:2], critical_speed=dict(
+                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0))}
 
 
 def blocks() -> list[tuple[int, str, str, bool]]:

@@ -117,21 +117,27 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cars", default="1,2,4,8,12")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--render", action="store_true", help="only write the page again from 002.json")
     ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "results" / "002.md"))
     args = ap.parse_args()
+    data_path = Path(args.output).with_suffix(".json")
+    if not args.render:
+        data_path.write_text(json.dumps(compute(args), indent=1) + "\n")
+    Path(args.output).write_text(_document(**json.loads(data_path.read_text())))
+    print(f"wrote {args.output} (numbers in {data_path})")
+
+
+def compute(args) -> dict:
+    """Every number of the page (kept in 002.json, so that the page can be written again)."""
     t_start = time.time()
-    out = []
     with tempfile.TemporaryDirectory() as tmp:
         base = eig_vcr(rail.train_002(1, "S1"))
         base_cosim, _ = cosim_vcr("S1", base, tmp, args.workers)
         rows = []
         for layout in ["S1"] + TABLE3 + ALL:
             v_eig = base if layout == "S1" else eig_vcr(rail.train_002(1, layout))
-            v_co, n = (base_cosim, 0) if layout == "S1" else cosim_vcr(layout, v_eig, tmp, args.workers)
-            d = D.DESIGNS.get(layout) or D.parse_layout(layout)
-            loc = layout.split("@Q_")[1] if "@" in layout else None
-            paper_ref = D.TABLE3_S1_KMH.get(loc) if loc else None
-            rows.append((layout, d, d.v_cr_kmh, pct(d.v_cr_kmh, paper_ref), v_eig, v_co, pct(v_co, base_cosim)))
+            v_co = base_cosim if layout == "S1" else cosim_vcr(layout, v_eig, tmp, args.workers)[0]
+            rows.append((layout, v_eig, v_co))
             print(layout, v_eig, v_co, flush=True)
         j1_rows = [(lay, *j1(lay, tmp)) for lay in ("S1", "S2-T5", "MS1-T5")]
         settle = {lay: ([model_settling(lay, n) for n in (1, 2, 4, 8)],
@@ -139,20 +145,21 @@ def main():
         print("settling", settle, flush=True)
         j1_cars = {n: ref.rail_vehicle_from_orchestration(rail.train_002(n, "S2-T5")).h2_norm(
             30.0, ("c01_body" if n > 1 else "body", "z"), ("c01_ws1" if n > 1 else "ws1", 1.0)) for n in (1, 4, 12)}
-        trains = {}
         cars = [int(c) for c in args.cars.split(",")]
+        trains = {}
         for layout in ("S1", "S2", "MS1", "S2-T5", "MS1-T5"):
             trains[layout] = [eig_vcr(rail.train_002(n, layout)) for n in cars]
             print(layout, trains[layout], flush=True)
-    out.append(_document(rows, j1_rows, trains, cars, base, base_cosim, time.time() - t_start, settle, j1_cars))
-    Path(args.output).write_text("\n".join(out))
-    print(f"wrote {args.output}")
+    return {"rows": rows, "j1_rows": j1_rows, "trains": trains, "cars": cars, "base_cosim": base_cosim,
+            "wall": time.time() - t_start, "settle": settle, "j1_cars": j1_cars,
+            "date": time.strftime("%Y-%m-%d")}
 
 
-def _document(rows, j1_rows, trains, cars, base, base_cosim, wall, settle, j1_cars):
+def _document(rows, j1_rows, trains, cars, base_cosim, wall, settle, j1_cars, date):
     L = ["# The 002 paper's inerter designs: paper and cosim", "",
-         f"Written by `python docs/results/make_002.py` on {time.strftime('%Y-%m-%d')} "
-         f"({platform.machine()}, Python {platform.python_version()}, {wall / 60:.0f} min). "
+         f"Written by `python docs/results/make_002.py` on {date} "
+         f"({platform.machine()}, Python {platform.python_version()}, {wall / 60:.0f} min; the numbers "
+         "are in 002.json). "
          "cosim: the time-domain critical speed of the co-simulated car (`cosim critical-speed`, 3 s "
          "trials, 2 ms under `auto`, a 3 mm lateral disturbance of the leading wheelset, bracket ±10 % "
          "about the eigenvalue speed); model: the eigenvalues of the monolithic linear model of the "
@@ -162,9 +169,12 @@ def _document(rows, j1_rows, trains, cars, base, base_cosim, wall, settle, j1_ca
          "## Critical speed, single car", "",
          "| design | where the paper prints it | paper V_cr km/h | paper change | cosim V_cr km/h | model km/h "
          "| cosim − model | cosim change |", "|---|---|---|---|---|---|---|---|"]
-    for layout, d, paper, paper_chg, v_eig, v_co, chg in rows:
-        L.append(f"| `{layout}` | {d.source} | {paper if paper else '—'} | {paper_chg} | "
-                 f"{v_co * KMH:.1f} | {v_eig * KMH:.1f} | {pct(v_co, v_eig)} | {chg} |")
+    for layout, v_eig, v_co in rows:
+        d = D.DESIGNS.get(layout) or D.parse_layout(layout)
+        loc = layout.split("@Q_")[1] if "@" in layout else None
+        paper, paper_ref = d.v_cr_kmh, D.TABLE3_S1_KMH.get(loc) if loc else None
+        L.append(f"| `{layout}` | {d.source} | {paper if paper else '—'} | {pct(paper, paper_ref)} | "
+                 f"{v_co * KMH:.1f} | {v_eig * KMH:.1f} | {pct(v_co, v_eig)} | {pct(v_co, base_cosim)} |")
     L += ["", "## Comfort J1 (H2 norm, one wheel's vertical profile → car-body vertical velocity)", "",
           "| design | paper | model (Lyapunov) | cosim (1 mm step, 2 ms, 8 s) | cosim − model |",
           "|---|---|---|---|---|"]
@@ -185,14 +195,50 @@ def _document(rows, j1_rows, trains, cars, base, base_cosim, wall, settle, j1_ca
           "response\", output not named).", "",
           "| design | model 1 / 2 / 4 / 8 cars | cosim 1 / 2 cars | paper 1 → 12 cars (Fig. 6 c–d) |",
           "|---|---|---|---|"]
-    for layout, (model, co) in settle.items():
+    for layout, (model, co) in settle.items():  # noqa: B007
         paper = {"S2-T5": "9.9 → 28.5", "MS1-T5": "2.5 → 8.0"}[layout]
         L.append(f"| `{layout}` | {' / '.join(f'{v:.2f}' for v in model)} | {' / '.join(f'{v:.2f}' for v in co)} "
                  f"| {paper} |")
     L += ["", "J1 of car 1 against the number of cars (model, `S2-T5`): "
-          + ", ".join(f"{n} car{'s' if n > 1 else ''} {v:.5f}" for n, v in j1_cars.items())
+          + ", ".join(f"{n} car{'s' if int(n) > 1 else ''} {v:.5f}" for n, v in j1_cars.items())
           + " (the paper, Fig. 6 e–f: independent of the number of cars)."]
+    L += ["", "## Where cosim and the paper differ, and why", "", *DIFFERENCES]
     return "\n".join(L) + "\n"
+
+
+DIFFERENCES = [
+    "- **The S1 car is faster here.** 382 km/h (time domain and model alike) against the paper's "
+    "Table 3 S1 entries of 300–342 km/h, each with that location's damper optimised: 12–27 % above. "
+    "The choice that moves it most is the primary longitudinal stiffness: K_px = 9e5 N/m at each "
+    "axlebox (primary yaw stiffness 1.8 MN·m/rad); 9e5 N/m per wheelset gives 233 km/h. The paper "
+    "prints no bogie-centre distance, car length or heights: 9.5 m and 25 m (Manchester benchmark) "
+    "are taken, each moving V_cr by less than 1 %. So every change is given against this model's own "
+    "S1 car, beside the paper's against its S1.",
+    "- **S2 at the lateral and longitudinal locations raises V_cr, as in the paper,** Q_sx most "
+    "(+42 % here, +27 % in the paper), then Q_py (+8.4 % here, +8.0 %).",
+    "- **The vertical locations do not move V_cr here** (S2 or MS1 at Q_pz or Q_sz: within 0.1 %), "
+    "where the paper finds +16 % (Q_pz) and +22 % (Q_sz). In this linear model the vertical, roll "
+    "and pitch motions do not enter the lateral–yaw hunting modes (the creep forces lie in the "
+    "track plane and the car is symmetric), so no vertical element can change V_cr; the paper's "
+    "AutoSim model couples them. The rank of the four S2 cells is therefore Q_sx > Q_py > Q_pz ≈ "
+    "Q_sz here against Q_sx > Q_sz > Q_pz > Q_py in the paper.",
+    "- **MS1 at Q_sy with eq. 3's circuit agrees in absolute terms** (about 592 km/h here, 596 in the "
+    "paper); against each model's S1 the gain is +55 % here and +74 % there, the paper's S1 being slower.",
+    "- **The all-location optimisations (Tables 4 and 5) do not carry over.** They were tuned on the "
+    "paper's model: 1413–3754 km/h there, 590–1017 km/h here, and Table 5's S2 is faster here than "
+    "Table 4's (the paper: 606 against 2846 km/h). An optimum of one model is not an optimum of another; "
+    "`cosim optimize` with V_cr as the objective can retune them on this one.",
+    "- **J1 reproduces the paper where the vertical model is the same**: 12.4934 (Table 2) and 7.1107 "
+    "(Table 5's S2) to five digits, which fixes the definition (one wheel's vertical profile to the car "
+    "body's vertical velocity) and says the vertical parameters are the paper's. Table 5's MS1 gives "
+    "about 17 here against 3.05: not explained yet (the same mechatronic model matches its own "
+    "monolithic model and 002's eq. 1 on the rig, so the gap is in how the paper's circuit acts at "
+    "body frequencies, which the text does not let us check).",
+    "- **Trains.** V_cr falls with the number of cars here too, but by 0.3–1.6 % from 1 to 12 cars "
+    "against 4 % (Table 5's S2) and 50 % (Table 5's MS1) in the paper; the settling time rises with "
+    "the number of cars in both, less here; J1 does not depend on the number of cars in either "
+    "(the couplers are lateral).",
+]
 
 
 if __name__ == "__main__":
