@@ -259,3 +259,25 @@ def test_a_critical_speed_batch_locally_and_on_dask_matches_the_eigenvalues(tmp_
     with pytest.raises(Exception, match="leave out metrics"):
         batch_mod.load(write_batch(tmp_path, orchestration=str(tmp_path / "wheelset.json"), metrics=METRICS,
                                    critical_speed={"min": 20.0, "max": 150.0}))
+
+
+def test_cases_with_their_own_orchestrations(tmp_path, built_fmus):
+    """A case may name its own orchestration: each run is that file with the batch's values, the
+    same numbers as running it alone; a key the case's orchestration lacks is refused naming the case."""
+    from cosim.run import simulate
+    from cosim.studies import batch as batch_mod
+
+    spec = write_batch(tmp_path, orchestration=str(ORCH / "quarter_car_passive.json"), set={"stop_time": 1.0},
+                       cases=[{"name": "passive"},
+                              {"name": "inerter", "orchestration": str(ORCH / "quarter_car_parallel_inerter.json")}],
+                       metrics=METRICS, reference="passive")
+    res = batch_mod.run(batch_mod.load(spec), tmp_path / "out", workers=2, progress=False)
+    for row, name in zip(res.rows, ("quarter_car_passive.json", "quarter_car_parallel_inerter.json")):
+        alone = read(simulate(ORCH / name, output=tmp_path / f"{name}.mcap", stop_time=1.0).log_path)
+        assert row["metrics"]["rms_acc"] == float(np.sqrt(np.mean(alone["body.top.z.a"] ** 2)))
+    assert res.rows[0]["metrics"]["rms_acc"] != res.rows[1]["metrics"]["rms_acc"]
+    bad = write_batch(tmp_path, orchestration=str(ORCH / "quarter_car_passive.json"),
+                      cases=[{"name": "rig", "orchestration": str(ORCH / "rig_ballscrew_strut.json"),
+                              "set": {"body.m": 300.0}}], metrics=[])
+    with pytest.raises(Exception, match="case 'rig'"):
+        batch_mod.load(bad)

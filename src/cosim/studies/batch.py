@@ -5,7 +5,8 @@ BATCH.json (paths relative to the file)::
     {"description": "what the batch shows",
      "orchestration": "quarter_car_parallel_inerter.json",
      "set":   {"strut.network": "S2", "stop_time": 5},          # applied to every run
-     "cases": [{"name": "S1", "set": {"strut.b": 0}}, ...],     # a list of cases (each a set of values)
+     "cases": [{"name": "S1", "set": {"strut.b": 0}}, ...],     # a list of cases (each a set of values,
+                                                                 # optionally its own "orchestration")
      "grid":  {"strut.b": [0, 6, 20], "track.speed": {"from": 10, "to": 30, "num": 3}},
      "sample": {"method": "lhs" | "random", "n": 20, "seed": 1, "bounds": {"strut.c": [500, 3000]}},
      "seeds": [1, 2, 3],                                         # one ISO 8608 road per seed (see track)
@@ -167,11 +168,17 @@ def load(path) -> Batch:
     cases = spec.get("cases", [{"name": "", "set": {}}])
     if not isinstance(cases, list) or not cases:
         raise CosimError(f"{path}: cases: expected a list of {{\"name\", \"set\"}}")
-    case_list = []
+    case_list, bases = [], {spec["orchestration"]: (base, base_raw)}
     for i, c in enumerate(cases):
-        if not isinstance(c, dict) or set(c) - {"name", "set", "description"}:
-            raise CosimError(f"{path}: cases[{i}]: expected {{\"name\": ..., \"set\": {{...}}}}, got {c!r}")
-        case_list.append((str(c.get("name", i)), _values_object(c.get("set", {}), f"{path}: cases[{i}].set")))
+        if not isinstance(c, dict) or set(c) - {"name", "set", "description", "orchestration"}:
+            raise CosimError(f"{path}: cases[{i}]: expected {{\"name\": ..., \"set\": {{...}}}} (and optionally "
+                             f"its own \"orchestration\"), got {c!r}")
+        file = c.get("orchestration", spec["orchestration"])
+        if file not in bases:
+            b = plan.load_base(path.parent / str(file), f"{path}: cases[{i}].orchestration")
+            bases[file] = (b, plan.absolute_raw(b))
+        case_list.append((str(c.get("name", i)), _values_object(c.get("set", {}), f"{path}: cases[{i}].set"),
+                          *bases[file]))
     grid = _values_object(spec.get("grid", {}), f"{path}: grid")
     axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
     grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
@@ -185,10 +192,11 @@ def load(path) -> Batch:
         raise CosimError(f"{path}: seeds: a seed needs a road generator (\"track\": {{\"kind\": \"iso8608\"}}) "
                          f"or a \"seed_parameter\" (e.g. \"rig.seed\")")
 
-    keys = list(dict.fromkeys([*common, *(k for _, s in case_list for k in s), *axes,
-                               *(samples[0] if samples else {}), *([seed_parameter] if seed_parameter else [])]))
-    for k in keys:
-        plan.check_key(k, base, f"{path}")
+    shared = [*common, *axes, *(samples[0] if samples else {}), *([seed_parameter] if seed_parameter else [])]
+    keys = list(dict.fromkeys([*common, *(k for _, s, _, _ in case_list for k in s), *shared[len(common):]]))
+    for name, cset, cbase, _ in case_list:  # every key against the orchestration it changes
+        for k in dict.fromkeys([*shared, *cset]):
+            plan.check_key(k, cbase, f"{path}" + (f": case {name!r}" if cbase is not base else ""))
 
     metric_specs = spec.get("metrics", [])
     if not isinstance(metric_specs, list):
@@ -196,7 +204,8 @@ def load(path) -> Batch:
     for i, m in enumerate(metric_specs):
         _metrics.check(m, f"{path}: metrics[{i}]")
         for s in _metrics.signals(m):
-            check_signal(s, base, f"{path}: metrics[{i}].signal")
+            for cbase in {id(b): b for _, _, b, _ in case_list}.values():
+                check_signal(s, cbase, f"{path}: metrics[{i}].signal")
     names = [m["name"] for m in metric_specs]
     if len(set(names)) != len(names):
         raise CosimError(f"{path}: metrics: names must be unique, got {names}")
@@ -206,9 +215,11 @@ def load(path) -> Batch:
     log_signals = sorted({s for m in metric_specs for s in _metrics.signals(m)}) if log_mode == "metrics" else None
 
     runs = []
-    for (case, cset), point, sample, seed in itertools.product(case_list, grid_points, samples, seeds):
+    run_base = []
+    for (case, cset, cbase, craw), point, sample, seed in itertools.product(case_list, grid_points, samples, seeds):
         values = {**common, **cset, **point, **sample}
-        runs.append(plan.make_run(len(runs), case, values, seed, base_raw, track_spec, seed_parameter, str(path)))
+        runs.append(plan.make_run(len(runs), case, values, seed, craw, track_spec, seed_parameter, str(path)))
+        run_base.append(cbase)
     if not runs:
         raise CosimError(f"{path}: the batch has no runs (an empty grid, sample or case list)")
     vkeys = [k for k in keys if any(k in r.values for r in runs)]
@@ -220,12 +231,12 @@ def load(path) -> Batch:
         if name in vkeys or name in FIXED_COLUMNS + TAIL_COLUMNS or name in {m["name"] for m in metric_specs}:
             raise CosimError(f"{where}: the name is already a column of the summary")
         tree = _derived.parse(expr, base, where)
-        for r in runs:
-            r.extra.setdefault("derived", {})[name] = _derived.evaluate(tree, r.values, base, where)
+        for r, rbase in zip(runs, run_base):
+            r.extra.setdefault("derived", {})[name] = _derived.evaluate(tree, r.values, rbase, where)
     vkeys += list(derived)
     reference = None
     if "reference" in spec:
-        names = [c for c, _ in case_list]
+        names = [c[0] for c in case_list]
         if spec["reference"] not in names:
             raise CosimError(f"{path}: reference: {spec['reference']!r} is not a case; cases are {', '.join(names)}")
         group = len(runs) // len(case_list)
