@@ -72,6 +72,18 @@ def test_002_design_critical_speed_matches_the_eigenvalues(layout, tmp_path, bui
     assert all(tr.speed > 1.05 * res.v_cr for tr in res.trials if tr.numerical)
 
 
+def test_002_two_car_train_of_table5_s2_critical_speed_matches_the_eigenvalues(tmp_path, built_fmus):
+    """Two Table 5 S2 cars joined by the couplers (47 FMUs): V_cr within 2 % of the monolithic
+    model's eigenvalues (every car's leading wheelset disturbed, as cosim critical-speed does).
+    6 s trials: the two cars' hunting modes lie close in frequency, and 3 s of response does not
+    separate them (275.7 m/s, −2.2 %)."""
+    orch = rail.train_002(2, "S2-T5", stop_time=6.0)
+    v_eig = ref.eigen_critical_speed(ref.rail_vehicle_from_orchestration(orch).state_matrix, 20.0, 600.0)
+    res = critical_speed.search(_write(tmp_path, orch, "train.json"), 0.9 * v_eig, 1.1 * v_eig, points=3, workers=2)
+    assert res.status == "found"
+    assert res.v_cr == pytest.approx(v_eig, rel=0.02)
+
+
 @pytest.mark.parametrize("layout,paper", [("S1", 12.4934), ("S2-T5", 7.1107)])
 def test_j1_from_a_cosimulated_step_matches_the_h2_norm_and_the_paper(layout, paper, tmp_path, built_fmus):
     """002's J1 = ‖T‖₂ from one wheel's vertical profile to the car body's vertical velocity: from
