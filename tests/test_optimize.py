@@ -127,3 +127,32 @@ def test_bad_condition_is_one_line(tmp_path, built_fmus):
     opt.write_text(json.dumps(spec))
     r = cosim_cli("optimize", opt)
     assert r.returncode == 2 and "conditions[0].set" in r.stderr and "no parameter 'kk'" in r.stderr
+
+
+def test_optimize_the_critical_speed_of_the_restrained_wheelset(tmp_path, built_fmus):
+    """V_cr as the objective (maximised, each evaluation a critical-speed search) over the
+    longitudinal stiffness: V_cr grows with it, so the best design sits near the upper bound, and
+    its V_cr is the two-DOF eigenvalue speed at that stiffness within 2 %."""
+    import reference
+    from cosim.studies import optimize
+    from cosim.vehicles import rail
+
+    orch = rail.restrained_wheelset()
+    (tmp_path / "wheelset.json").write_text(json.dumps(orch))
+    spec = {"orchestration": "wheelset.json", "parameters": {"lon_*.k": [1e5, 8e5]},
+            "objective": {"name": "v_cr", "critical_speed": {"min": 40.0, "max": 140.0, "points": 3,
+                                                             "tolerance": 0.01}},
+            "optimizer": {"maxiter": 1, "popsize": 2, "seed": 3}}
+    path = tmp_path / "opt.json"
+    path.write_text(json.dumps(spec))
+    res = optimize.run(optimize.load(path), out_dir=tmp_path / "out", workers=2, progress=False)
+    kx = res.best_values["lon_*.k"]
+    w, k = orch["instances"]["wheelset"]["parameters"], orch["instances"]["contact"]["parameters"]
+    A = lambda V: reference.wheelset_hunting_matrix(V, w["m"], w["Izz"], k["f11"], k["f33"], k["lambda"],  # noqa: E731
+                                                    k["r0"], k["a"], w["b1"], kx, 2e5, 0.0, 0.0)
+    assert res.best_metrics["v_cr"] == pytest.approx(reference.eigen_critical_speed(A, 5.0, 400.0), rel=0.02)
+    assert res.best_metrics["v_cr"] > res.default_metrics["v_cr"] and kx > 4.5e5  # latin hypercube: one per half
+    bad = dict(spec, constraints=[{"name": "x", "fn": "rms", "signal": "wheelset.cog.y.x", "max": 1}])
+    path.write_text(json.dumps(bad))
+    with pytest.raises(Exception, match="takes no constraints"):
+        optimize.load(path)

@@ -53,9 +53,10 @@ from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
 KEYS = {"description", "orchestration", "set", "cases", "grid", "sample", "seeds", "seed_parameter", "track",
         "metrics", "log", "reference", "derived", "critical_speed"}
 CRITICAL_SPEED_KEYS = {"min", "max", "points", "tolerance", "stop_time", "disturbance", "signals", "workers"}
-# a critical-speed run's metrics: V_cr [m/s] and [km/h] (NaN when not bracketed), the decay rates at
-# the bracket's ends [1/s], the trials run and those that failed numerically
-CRITICAL_SPEED_COLUMNS = ["v_cr", "v_cr_kmh", "sigma_below", "sigma_above", "trials", "numerical_trials"]
+# a critical-speed run's metrics: V_cr [m/s] and [km/h] (NaN when not bracketed), V_cr or the end of the
+# range it lies beyond (stable to max: max; unstable at min: min), the decay rates at the bracket's
+# ends [1/s], the trials run and those that failed numerically
+CRITICAL_SPEED_COLUMNS = ["v_cr", "v_cr_kmh", "v_cr_bound", "sigma_below", "sigma_above", "trials", "numerical_trials"]
 NOT_RELATIVE = set(CRITICAL_SPEED_COLUMNS) - {"v_cr"}  # no <name>_rel column: only V_cr's ratio means something
 FIXED_COLUMNS = ["index", "case", "seed"]
 TAIL_COLUMNS = ["status", "error", "attempts", "wall_time_s", "run", "log"]
@@ -246,13 +247,16 @@ def load(path) -> Batch:
 
 
 def _critical_speed_spec(spec: dict, where: str) -> dict | None:
-    cs = spec.get("critical_speed")
-    if cs is None:
+    if spec.get("critical_speed") is None:
         return None
-    where = f"{where}: critical_speed"
     if spec.get("metrics"):
-        raise CosimError(f"{where}: a critical-speed batch computes its own columns "
+        raise CosimError(f"{where}: critical_speed: a critical-speed batch computes its own columns "
                          f"({', '.join(CRITICAL_SPEED_COLUMNS)}); leave out metrics")
+    return check_critical_speed(spec["critical_speed"], f"{where}: critical_speed")
+
+
+def check_critical_speed(cs, where: str) -> dict:
+    """The settings of a critical-speed search in a study file (keys :data:`CRITICAL_SPEED_KEYS`)."""
     if not isinstance(cs, dict) or set(cs) - CRITICAL_SPEED_KEYS:
         raise CosimError(f"{where}: expected an object with keys from {', '.join(sorted(CRITICAL_SPEED_KEYS))}")
     for k in ("min", "max"):

@@ -24,6 +24,11 @@ conditions, is written with three more keys::
      "conditions": [{"name": "0.5 at 33.5", "set": {"rail[1-4].lambda": 0.5, "track.speed": 33.5},
                      "bounds": {"rms_floor": {"max_relative": 1.0}}}, ...]
 
+The critical speed as the objective (maximised; each evaluation a critical-speed search, no
+constraints)::
+
+     "objective": {"name": "v_cr", "critical_speed": {"min": 80, "max": 200, "points": 3, "stop_time": 3}}
+
 Every design is run once per condition; each constraint holds in every condition, relative to
 the default design in the same condition, with the condition's ``bounds`` in place of the
 constraint's own where given.  A metric objective is the mean over the conditions; an ``expr``
@@ -75,11 +80,12 @@ class Study:
     design_set: dict = field(default_factory=dict)
     conditions: list = field(default_factory=lambda: [("", {}, {})])  # (name, values, bounds by constraint)
     objective_expr: object = None  # parsed "expr" objective, or None for a metric objective
+    critical_speed: dict | None = None  # a V_cr objective's search settings (maximised)
 
     @property
     def metric_specs(self) -> list[dict]:
         strip = lambda c: {k: v for k, v in c.items() if k not in BOUND_KEYS}  # noqa: E731
-        own = [] if self.objective_expr is not None else [self.objective]
+        own = [] if self.objective_expr is not None or self.critical_speed else [self.objective]
         return [*own, *(strip(c) for c in self.constraints)]
 
     def label(self, name: str, condition: str) -> str:
@@ -126,8 +132,16 @@ def load(path) -> Study:
     if "objective" not in spec:
         raise CosimError(f"{path}: objective: expected a metric spec {{\"name\", \"fn\", \"signal\"}} "
                          f"or {{\"name\", \"expr\"}}")
-    objective, objective_expr = spec["objective"], None
-    if isinstance(objective, dict) and "expr" in objective:
+    objective, objective_expr, cs = spec["objective"], None, None
+    if isinstance(objective, dict) and "critical_speed" in objective:
+        if set(objective) != {"name", "critical_speed"} or not isinstance(objective["name"], str):
+            raise CosimError(f"{path}: objective: a critical-speed objective is {{\"name\", \"critical_speed\"}}, "
+                             f"got {objective!r}")
+        cs = _batch.check_critical_speed(objective["critical_speed"], f"{path}: objective.critical_speed")
+        if spec.get("constraints") or spec.get("conditions"):
+            raise CosimError(f"{path}: a critical-speed objective takes no constraints or conditions (a search "
+                             f"has no single log to measure them on)")
+    elif isinstance(objective, dict) and "expr" in objective:
         if set(objective) != {"name", "expr"} or not isinstance(objective["name"], str):
             raise CosimError(f"{path}: objective: an expression objective is {{\"name\", \"expr\"}}, got {objective!r}")
         objective_expr = _derived.parse(objective["expr"], base, f"{path}: objective.expr")
@@ -148,7 +162,7 @@ def load(path) -> Study:
     if len(set(names)) != len(names):
         raise CosimError(f"{path}: objective and constraint names must be unique, got {names}")
     for i, m in enumerate([objective, *constraints]):
-        if i == 0 and objective_expr is not None:
+        if i == 0 and (objective_expr is not None or cs is not None):
             continue
         for s in _metrics.signals(m):
             _batch.check_signal(s, base, f"{path}: {'objective' if i == 0 else f'constraints[{i - 1}]'}.signal")
@@ -161,7 +175,7 @@ def load(path) -> Study:
         raise CosimError(f"{path}: seed: expected an integer")
     return Study(path, spec, base, plan.absolute_raw(base), common, bounds, objective, constraints,
                  plan.check_track_spec(spec.get("track"), f"{path}: track"), seed, opt, design_set, conditions,
-                 objective_expr)
+                 objective_expr, cs)
 
 
 def _conditions(spec, base, constraint_names: list[str], path: Path) -> list:
@@ -225,7 +239,8 @@ class Evaluator:
     def __init__(self, study: Study, runner, out: Path, progress: bool):
         self.study, self.runner, self.out, self.progress = study, runner, out, progress
         self.specs = study.metric_specs
-        self.mkey = _metrics.key(self.specs)
+        self.mkey = _metrics.key(self.specs + ([{"critical_speed": study.critical_speed}]
+                                               if study.critical_speed else []))
         self.log_signals = sorted({s for m in self.specs for s in _metrics.signals(m)})
         self.keys = list(study.bounds)
         self.default: dict = {}  # condition -> metrics of the default design
@@ -248,6 +263,9 @@ class Evaluator:
                                           str(st.path)))
         payloads = [r.payload((self.out / "runs" / r.key).resolve(), self.specs, self.mkey, self.log_signals)
                     for r in runs]
+        for pl in payloads:
+            if st.critical_speed:
+                pl["critical_speed"] = st.critical_speed
         rows, _ = _batch.execute(runs, payloads, self.runner, self.progress, desc=desc)
         n = len(st.conditions)
         return [{c[0]: rows[i * n + j] for j, c in enumerate(st.conditions)} for i in range(len(designs))]
@@ -259,13 +277,15 @@ class Evaluator:
             if st.objective_expr is not None:
                 vals.append(_derived.evaluate(st.objective_expr, self.values(design, cvalues, default), st.base,
                                               f"{st.path}: objective.expr"))
+            elif st.critical_speed:  # maximised: minimise −V_cr (V_cr beyond the range counts as its end)
+                vals.append(-by_condition[cname]["metrics"]["v_cr_bound"])
             else:
                 vals.append(by_condition[cname]["metrics"][st.objective["name"]])
         return float(np.mean(vals))
 
     def flat(self, f: float, by_condition: dict) -> dict:
         """The objective and each constraint metric in each condition, as one dict."""
-        out = {self.study.objective["name"]: f}
+        out = {self.study.objective["name"]: -f if self.study.critical_speed else f}
         for cname, row in by_condition.items():
             for c in self.study.constraints:
                 out[self.study.label(c["name"], cname)] = row["metrics"].get(c["name"])
@@ -290,6 +310,9 @@ class Evaluator:
         for d, by_c in zip(designs, self.rows(designs, f"generation {self.generation}")):
             failed = [r for r in by_c.values() if r["status"] != "ok"]
             f = None if failed else self.objective(d, by_c)
+            if f is not None and not np.isfinite(f):  # a search that failed numerically: scored as a failed run
+                f, failed = None, [dict(r, status="failed", error="critical-speed search failed numerically")
+                                   for r in by_c.values()]
             v = float("inf") if failed else self.violation(by_c)
             scores.append(self.score(f, v))
             self.records.append({"generation": self.generation, "values": d,
@@ -354,6 +377,9 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
                              f"{row['error']}")
     ev.default = {c: row["metrics"] for c, row in default_rows.items()}
     ev.default_objective = ev.objective({}, default_rows, default=True)
+    if not np.isfinite(ev.default_objective):
+        raise CosimError(f"{study.path}: the default design's {study.objective['name']} is not a number "
+                         f"(a critical-speed search that failed numerically?); see {out / 'runs'}")
     default_flat = ev.flat(ev.default_objective, default_rows)
     log = open(out / "progress.jsonl", "w")
 

@@ -65,7 +65,9 @@ def critical_speed_metrics(orch_path: Path, sets: list[str], cs: dict, run_dir: 
                                 stop_time=cs.get("stop_time"))
     write_json_durably(run_dir / "critical_speed.json", res.to_dict())
     nan = float("nan")
+    bound = {"found": res.v_cr, "stable": float(cs["max"]), "unstable": float(cs["min"])}.get(res.status)
     return {"v_cr": nan if res.v_cr is None else res.v_cr, "v_cr_kmh": nan if res.v_cr is None else 3.6 * res.v_cr,
+            "v_cr_bound": nan if bound is None else bound,
             "sigma_below": nan if res.sigma_below is None else res.sigma_below,
             "sigma_above": nan if res.sigma_above is None else res.sigma_above,
             "trials": len(res.trials), "numerical_trials": sum(t.numerical is not None for t in res.trials)}
