@@ -215,7 +215,7 @@ DIFFERENCES = [
     "are taken, each moving V_cr by less than 1 %. So every change is given against this model's own "
     "S1 car, beside the paper's against its S1.",
     "- **S2 at the lateral and longitudinal locations raises V_cr, as in the paper,** Q_sx most "
-    "(+42 % here, +27 % in the paper), then Q_py (+8.4 % here, +8.0 %).",
+    "(+42 % here, +27 % in the paper), then Q_py (+8.3 % here, +8.0 %).",
     "- **The vertical locations do not move V_cr here** (S2 or MS1 at Q_pz or Q_sz: within 0.1 %), "
     "where the paper finds +16 % (Q_pz) and +22 % (Q_sz). In this linear model the vertical, roll "
     "and pitch motions do not enter the lateral–yaw hunting modes (the creep forces lie in the "
@@ -231,10 +231,17 @@ DIFFERENCES = [
     "- **J1 reproduces the paper where the vertical model is the same**: 12.4934 (Table 2) and 7.1107 "
     "(Table 5's S2) to five digits, which fixes the definition (one wheel's vertical profile to the car "
     "body's vertical velocity) and says the vertical parameters are the paper's. Table 5's MS1 gives "
-    "about 17 here against 3.05: not explained yet (the same mechatronic model matches its own "
-    "monolithic model and 002's eq. 1 on the rig, so the gap is in how the paper's circuit acts at "
-    "body frequencies, which the text does not let us check).",
-    "- **Trains.** V_cr falls with the number of cars here too, but by 0.3–1.6 % from 1 to 12 cars "
+    "about 17 here against the paper's 3.05. Its printed secondary vertical unit alone has c_m = 95.7 kNs/m "
+    "in parallel with the spring (24× Table 2's C_sz) and its circuit adds about 29 kNs/m at low "
+    "frequency (K_m/(R_a + Z_e(0))); with that the body follows the bogie and J1 rises above S1's. "
+    "The paper's 3.05 cannot come from these numbers in the layout of its Fig. 3(d); we have not found "
+    "which of them the text misprints.",
+    "- **A cell the paper does not parameterise**, S3 at Q_sx (the paper: 197 km/h after optimisation): "
+    "`cosim optimize orchestrations/optimize_002_S3_sx.json -j 2` (V_cr the objective, c ≤ 100 kNs/m, "
+    "b ≤ 5000 kg, 33 critical-speed searches in 11.5 min on 2 workers, 2026-12-17) finds 60.08 m/s = "
+    "216 km/h at c = 30.1 kNs/m, b = 4703 kg, from 45.7 m/s at the starting design (90 kNs/m, 1000 kg): "
+    "like the paper's, S3 there is far below S1 (382 km/h here, 304 there).",
+    "- **Trains.** V_cr falls with the number of cars here too, but by 0.3–1.7 % from 1 to 12 cars "
     "against 4 % (Table 5's S2) and 50 % (Table 5's MS1) in the paper; the settling time rises with "
     "the number of cars in both, less here; J1 does not depend on the number of cars in either "
     "(the couplers are lateral).",

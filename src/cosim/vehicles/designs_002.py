@@ -153,7 +153,8 @@ def read_design(path) -> Design:
         loc = _location(key, f"{path}")
         if not isinstance(spec, dict) or spec.get("layout") not in LAYOUTS:
             raise CosimError(f"{where}.layout: expected one of {', '.join(LAYOUTS)}")
-        allowed = {"layout", "c", "b"} | ({"c_m", "b_m", "z_e"} if spec["layout"].startswith("MS") else set())
+        allowed = {"layout", "c"} | ({"b"} if spec["layout"] != "S1" else set()) \
+            | ({"c_m", "b_m", "z_e"} if spec["layout"].startswith("MS") else set())
         extra = set(spec) - allowed
         if extra:
             raise CosimError(f"{where}: unknown key(s) {', '.join(sorted(extra))} for {spec['layout']}; "
