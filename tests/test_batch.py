@@ -281,3 +281,21 @@ def test_cases_with_their_own_orchestrations(tmp_path, built_fmus):
                               "set": {"body.m": 300.0}}], metrics=[])
     with pytest.raises(Exception, match="case 'rig'"):
         batch_mod.load(bad)
+
+
+def test_cases_with_generated_vehicles(tmp_path):
+    """A case's "vehicle" is the orchestration cosim vehicle would write (here trains of 1 and 2
+    cars); a mistake in it is one line naming the case and the option."""
+    from cosim.studies import batch as batch_mod
+    from cosim.vehicles import rail
+
+    spec = write_batch(tmp_path, orchestration=str(ORCH / "car_002_S1.json"),
+                       cases=[{"name": f"x{n}", "vehicle": {"kind": "train", "cars": n, "layout": "S2-T5"}}
+                              for n in (1, 2)], critical_speed={"min": 100.0, "max": 300.0})
+    b = batch_mod.load(spec)
+    assert [len(r.raw["instances"]) for r in b.runs] == [23, 48]
+    assert b.runs[1].raw["instances"] == rail.train_002(2, "S2-T5")["instances"]
+    bad = write_batch(tmp_path, orchestration=str(ORCH / "car_002_S1.json"),
+                      cases=[{"name": "x", "vehicle": {"kind": "train", "coaches": 3}}])
+    with pytest.raises(Exception, match=r"cases\[0\]\.vehicle: unknown option\(s\) coaches for train"):
+        batch_mod.load(bad)

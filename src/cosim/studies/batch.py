@@ -6,7 +6,9 @@ BATCH.json (paths relative to the file)::
      "orchestration": "quarter_car_parallel_inerter.json",
      "set":   {"strut.network": "S2", "stop_time": 5},          # applied to every run
      "cases": [{"name": "S1", "set": {"strut.b": 0}}, ...],     # a list of cases (each a set of values,
-                                                                 # optionally its own "orchestration")
+                                                                 # optionally its own "orchestration" file
+                                                                 # or "vehicle": {"kind": "train", "cars": 12,
+                                                                 # "layout": "S2-T5"}, as cosim vehicle writes)
      "grid":  {"strut.b": [0, 6, 20], "track.speed": {"from": 10, "to": 30, "num": 3}},
      "sample": {"method": "lhs" | "random", "n": 20, "seed": 1, "bounds": {"strut.c": [500, 3000]}},
      "seeds": [1, 2, 3],                                         # one ISO 8608 road per seed (see track)
@@ -171,15 +173,15 @@ def load(path) -> Batch:
         raise CosimError(f"{path}: cases: expected a list of {{\"name\", \"set\"}}")
     case_list, bases = [], {spec["orchestration"]: (base, base_raw)}
     for i, c in enumerate(cases):
-        if not isinstance(c, dict) or set(c) - {"name", "set", "description", "orchestration"}:
+        if not isinstance(c, dict) or set(c) - {"name", "set", "description", "orchestration", "vehicle"} \
+                or ("orchestration" in c and "vehicle" in c):
             raise CosimError(f"{path}: cases[{i}]: expected {{\"name\": ..., \"set\": {{...}}}} (and optionally "
-                             f"its own \"orchestration\"), got {c!r}")
-        file = c.get("orchestration", spec["orchestration"])
-        if file not in bases:
-            b = plan.load_base(path.parent / str(file), f"{path}: cases[{i}].orchestration")
-            bases[file] = (b, plan.absolute_raw(b))
+                             f"its own \"orchestration\" file or a generated \"vehicle\"), got {c!r}")
+        key = json.dumps(c["vehicle"], sort_keys=True) if "vehicle" in c else c.get("orchestration", spec["orchestration"])
+        if key not in bases:
+            bases[key] = _case_base(path, c, i)
         case_list.append((str(c.get("name", i)), _values_object(c.get("set", {}), f"{path}: cases[{i}].set"),
-                          *bases[file]))
+                          *bases[key]))
     grid = _values_object(spec.get("grid", {}), f"{path}: grid")
     axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
     grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
@@ -244,6 +246,23 @@ def load(path) -> Batch:
         ref = names.index(spec["reference"])
         reference = [ref * group + i % group for i in range(len(runs))]
     return Batch(path, spec, base, runs, metric_specs, log_signals, vkeys, reference, study)
+
+
+def _case_base(path: Path, case: dict, i: int):
+    """(orchestration, raw JSON) of a case: its own file, or the vehicle ``cosim vehicle`` would write."""
+    if "vehicle" not in case:
+        b = plan.load_base(path.parent / str(case["orchestration"]), f"{path}: cases[{i}].orchestration")
+        return b, plan.absolute_raw(b)
+    import tempfile
+
+    from cosim.vehicles import rail
+
+    raw = rail.generate(case["vehicle"], f"{path}: cases[{i}].vehicle")
+    with tempfile.TemporaryDirectory(prefix="cosim_vehicle_") as tmp:
+        file = Path(tmp) / f"{case.get('name', i)}.json".replace("/", "_")
+        file.write_text(json.dumps(raw))
+        b = plan.load_base(file, f"{path}: cases[{i}].vehicle")
+        return b, plan.absolute_raw(b)
 
 
 def _critical_speed_spec(spec: dict, where: str) -> dict | None:

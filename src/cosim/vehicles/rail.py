@@ -433,3 +433,27 @@ def four_axle_optimize(layout: str = "S2") -> dict:
         "conditions": conditions,
         "optimizer": {"maxiter": 30, "popsize": 8, "seed": 1, "tol": 0.001},
     }
+
+
+# --- a vehicle named in a study file ---------------------------------------------------------------
+GENERATORS = {"train": (train_002, {"cars", "layout", "speed", "stop_time", "step_size", "track"}),
+              "four-axle": (four_axle_003, {"layout", "conicity", "speed", "track"}),
+              "restrained-wheelset": (restrained_wheelset, {"speed"})}
+
+
+def generate(spec, where: str) -> dict:
+    """The orchestration ``cosim vehicle KIND …`` writes, from ``{"kind": KIND, option: value, …}``
+    (options as the function's keywords, e.g. ``{"kind": "train", "cars": 12, "layout": "S2-T5"}``)."""
+    if not isinstance(spec, dict) or spec.get("kind") not in GENERATORS:
+        raise CosimError(f"{where}: expected {{\"kind\": {' | '.join(map(repr, GENERATORS))}, …}}, got {spec!r}")
+    fn, allowed = GENERATORS[spec["kind"]]
+    extra = set(spec) - allowed - {"kind"}
+    if extra:
+        raise CosimError(f"{where}: unknown option(s) {', '.join(sorted(extra))} for {spec['kind']}; "
+                         f"expected {', '.join(sorted(allowed))}")
+    try:
+        return fn(**{k: v for k, v in spec.items() if k != "kind"})
+    except CosimError as e:
+        raise CosimError(f"{where}: {e}") from None
+    except TypeError as e:
+        raise CosimError(f"{where}: {e}") from None
