@@ -216,3 +216,18 @@ def test_four_axle_study_files_match_their_generators_and_table_2(built_fmus):
     assert ev.objective({}, {}, default=True) == pytest.approx(15.00e6, rel=1e-9)
     s2 = next(c["set"] for c in json.loads((ORCH / "batch_four_axle.json").read_text())["cases"] if c["name"] == "S2")
     assert ev.objective({k: s2[k] for k in study.bounds}, {}) == pytest.approx(7.99e6, rel=1e-9)
+
+
+def test_a_range_whose_upper_trials_all_fail_numerically_is_undetermined_not_stable(monkeypatch, built_fmus):
+    """Trials decaying up to 100 m/s and failing numerically above: V_cr is not 'above the range'."""
+    def fake(job):
+        v = job[1]
+        return {"speed": v, "sigma": -1.0, "frequency": 2.0, "amplitude": 1e-3,
+                "numerical": "the energy monitor flagged it" if v > 100.0 else None}
+
+    monkeypatch.setattr(critical_speed, "_trial", fake)
+    res = critical_speed.search(ORCH / "restrained_wheelset.json", 40.0, 160.0, points=4, workers=1)
+    assert res.status == "undetermined" and res.v_cr is None
+    assert "V_cr is above 80.000 m/s, not determined" in critical_speed.format_result(res)
+    monkeypatch.setattr(critical_speed, "_trial", lambda job: dict(fake(job), numerical=None))
+    assert critical_speed.search(ORCH / "restrained_wheelset.json", 40.0, 160.0, points=4, workers=1).status == "stable"

@@ -171,9 +171,10 @@ def load(path) -> Batch:
     cases = spec.get("cases", [{"name": "", "set": {}}])
     if not isinstance(cases, list) or not cases:
         raise CosimError(f"{path}: cases: expected a list of {{\"name\", \"set\"}}")
-    case_list, bases = [], {spec["orchestration"]: (base, base_raw)}
+    case_list, bases, case_cs = [], {spec["orchestration"]: (base, base_raw)}, {}
     for i, c in enumerate(cases):
-        if not isinstance(c, dict) or set(c) - {"name", "set", "description", "orchestration", "vehicle"} \
+        if not isinstance(c, dict) or set(c) - {"name", "set", "description", "orchestration", "vehicle",
+                                                "critical_speed"} \
                 or ("orchestration" in c and "vehicle" in c):
             raise CosimError(f"{path}: cases[{i}]: expected {{\"name\": ..., \"set\": {{...}}}} (and optionally "
                              f"its own \"orchestration\" file or a generated \"vehicle\"), got {c!r}")
@@ -182,6 +183,12 @@ def load(path) -> Batch:
             bases[key] = _case_base(path, c, i)
         case_list.append((str(c.get("name", i)), _values_object(c.get("set", {}), f"{path}: cases[{i}].set"),
                           *bases[key]))
+        if "critical_speed" in c:  # the case's own search settings over the batch's
+            if study is None or not isinstance(c["critical_speed"], dict):
+                raise CosimError(f"{path}: cases[{i}].critical_speed: expected an object of settings that "
+                                 f"override the batch's \"critical_speed\" (which the batch must have)")
+            case_cs[len(case_list) - 1] = check_critical_speed({**study, **c["critical_speed"]},
+                                                               f"{path}: cases[{i}].critical_speed")
     grid = _values_object(spec.get("grid", {}), f"{path}: grid")
     axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
     grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
@@ -219,10 +226,13 @@ def load(path) -> Batch:
 
     runs = []
     run_base = []
-    for (case, cset, cbase, craw), point, sample, seed in itertools.product(case_list, grid_points, samples, seeds):
+    for (k, (case, cset, cbase, craw)), point, sample, seed in itertools.product(enumerate(case_list), grid_points,
+                                                                               samples, seeds):
         values = {**common, **cset, **point, **sample}
         runs.append(plan.make_run(len(runs), case, values, seed, craw, track_spec, seed_parameter, str(path)))
         run_base.append(cbase)
+        if study is not None:
+            runs[-1].extra["critical_speed"] = case_cs.get(k, study)
     if not runs:
         raise CosimError(f"{path}: the batch has no runs (an empty grid, sample or case list)")
     vkeys = [k for k in keys if any(k in r.values for r in runs)]
@@ -374,8 +384,9 @@ def run(batch: Batch, out_dir=None, workers: int = 2, scheduler=None, retries: i
     mk = batch.metrics_key
     payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
     if batch.critical_speed:
-        for p in payloads:
-            p["critical_speed"] = batch.critical_speed
+        for p, r in zip(payloads, batch.runs):  # a run's settings are part of its metrics key: changed, it reruns
+            p["critical_speed"] = r.extra["critical_speed"]
+            p["metrics_key"] = _metrics.key(batch.metrics + [{"critical_speed": p["critical_speed"]}])
     t0 = time.perf_counter()
     runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
     rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)

@@ -47,7 +47,9 @@ class CriticalSpeed:
     signals: list
     disturbance: str
     v_cr: float | None  # [m/s]; None when not bracketed
-    status: str  # "found" | "stable" (above the range) | "unstable" (below the range) | "failed" (numerically)
+    # "found" | "stable" (above the range) | "unstable" (below the range) | "failed" (every trial
+    # numerically) | "undetermined" (decaying up to a speed above which every trial failed numerically)
+    status: str
     sigma_below: float | None = None  # decay rate at the bracket's lower end [1/s]
     sigma_above: float | None = None
     bracket: tuple | None = None  # (V_lo, V_hi) [m/s]
@@ -201,6 +203,8 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
                 break
         if lo is None:
             res.sigma_below = first[-1].sigma
+            if any(tr.numerical and tr.speed > first[-1].speed for tr in trials):
+                res.status = "undetermined"  # V_cr lies above the last decaying trial, not necessarily above the range
             return res
         lo, hi = _narrow(run, lo, hi, tolerance, workers, max_rounds)
         v_cr = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
@@ -248,6 +252,11 @@ def format_result(r: CriticalSpeed) -> str:
     elif r.status == "stable":
         lines.append(f"stable over the whole range (decay rate {r.sigma_below:+.4f} 1/s at the top): "
                      f"V_cr is above it")
+    elif r.status == "undetermined":
+        top = max(tr.speed for tr in r.trials if tr.numerical is None)
+        lines.append(f"decaying up to {top:.3f} m/s (decay rate {r.sigma_below:+.4f} 1/s), every trial above it "
+                     f"failed numerically: V_cr is above {top:.3f} m/s, not determined (try a range ending "
+                     f"closer to it, or a smaller step_size)")
     elif r.status == "unstable":
         lines.append(f"unstable already at the lowest speed (decay rate {r.sigma_above:+.4f} 1/s)")
     else:
