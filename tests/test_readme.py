@@ -41,6 +41,8 @@ SHORTER_FILES = {"batch_quarter_car_inerter.json": lambda d: d.update(set={"stop
                      d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
                  "batch_002_trains.json": lambda d: d.update(cases=d["cases"][10:12], critical_speed=dict(
                      d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
+                 "batch_002_S3_cells.json": lambda d: d.update(cases=d["cases"][:2], critical_speed=dict(
+                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
                  "optimize_002_S3_sx.json": lambda d: (d.update(optimizer={"maxiter": 1, "popsize": 1, "seed": 1}),
                                                        d["objective"]["critical_speed"].update(
                                                            points=2, tolerance=0.3, stop_time=1.0))}
