@@ -187,11 +187,19 @@ def _extrapolation(design: Design, h: float) -> int:
     """Quadratic extrapolation of the coupling signals, unless a primary vertical damper without
     inertance ties the light bogie's roll (I_tx 118 kg·m²) to the wheelsets so hard that the
     quadratic's loop gain (7× the constant hold's, linear: 3×) breaks the coupling: when
-    4·c_pz·b1²·h / (I_tx + 4·b_pz·b1²) > 4 (002 Table 4's S1, c_pz 100 kNs/m: 6.8 at 2 ms), linear."""
+    4·c_pz·b1²·h / (I_tx + 4·b_pz·b1²) > 3, with c the unit's damping at high frequency and b its
+    inertance seen directly (an S3's inerter is in series: none), linear.  Measured at 2 ms: 2.0
+    (Table 2) and 2.5 (Table 5's MS1) run with the quadratic; 3.4 (S3, c 50 kNs/m) and 6.8 (Table 4's
+    S1, c_pz 100 kNs/m) diverge with it and run with the linear."""
     u = design.units.get("pz")
-    c, b = (T2["C_pz"], 0.0) if u is None else ((u.c_m + u.c, u.b_m + u.b) if u.mechatronic else (u.c, u.b))
+    if u is None:
+        c, b = T2["C_pz"], 0.0
+    elif u.mechatronic:
+        c, b = u.c_m + u.c, u.b_m + u.b
+    else:
+        c, b = u.c, (u.b if u.layout == "S2" else 0.0)
     b1 = T2["b1"]
-    return 1 if 4 * c * b1 * b1 * h / (T2["I_tx"] + 4 * b * b1 * b1) > 4 else 2
+    return 1 if 4 * c * b1 * b1 * h / (T2["I_tx"] + 4 * b * b1 * b1) > 3 else 2
 
 
 def _what(design: Design) -> str:
