@@ -29,7 +29,7 @@ def test_track_and_vehicle_arguments_are_checked(tmp_path):
     one_line(cosim_cli("track", "sine", "--wavelength", "-1", "-o", tmp_path / "r.csv"), "--wavelength")
     one_line(cosim_cli("track", "fra", "--ds", "nan", "-o", tmp_path / "r.csv"), "--ds")
     one_line(cosim_cli("vehicle", "train", "--cars", "0", "-o", tmp_path / "t.json"), "--cars", ">= 1")
-    one_line(cosim_cli("vehicle", "train", "--layout", "S9", "-o", tmp_path / "t.json"), "'S9'", "S1, S2 or MS1")
+    one_line(cosim_cli("vehicle", "train", "--layout", "S9", "-o", tmp_path / "t.json"), "'S9'", "expected one of S1, S1-T4, S2", "S2@Q_sx")
     one_line(cosim_cli("vehicle", "four-axle", "--layout", "S9", "-o", tmp_path / "t.json"), "'S9'")
     assert not list(tmp_path.iterdir())
 
