@@ -216,10 +216,11 @@ def wheelset_hunting_matrix(V, m, Izz, f11, f33, lam, r0, a, b, kx, ky, cx, cy):
     return np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K, -Mi @ C]])
 
 
-def eigen_critical_speed(matrix_of_speed, v_lo, v_hi, tol=1e-6):
-    """Lowest V in [v_lo, v_hi] at which the largest real part of the eigenvalues reaches zero."""
+def eigen_critical_speed(matrix_of_speed, v_lo, v_hi, tol=1e-6, points=200):
+    """Lowest V in [v_lo, v_hi] at which the largest real part of the eigenvalues reaches zero
+    (a grid of ``points`` speeds, then bisection)."""
     grow = lambda V: np.linalg.eigvals(matrix_of_speed(V)).real.max()  # noqa: E731
-    grid = np.linspace(v_lo, v_hi, 200)
+    grid = np.linspace(v_lo, v_hi, points)
     vals = [grow(V) for V in grid]
     for i in range(len(grid) - 1):
         if vals[i] < 0.0 <= vals[i + 1]:

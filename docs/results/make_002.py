@@ -37,21 +37,11 @@ ALL = ["S1-T4", "S2", "MS1", "S2-T5", "MS1-T5"]
 PAPER_TRAINS = {"S2": (2846.0, 1727.7), "MS1": (3754.0, 1179.4), "S2-T5": (606.0, 582.1), "MS1-T5": (1675.9, 841.7)}
 
 
-def eig_vcr(orch, lo=40.0, hi=420.0, n=24, tol=1e-5):
-    """Lowest speed where the model's largest real part of the eigenvalues crosses zero [m/s]."""
+def eig_vcr(orch, lo=40.0, hi=420.0):
+    """Lowest speed where the model's largest real part of the eigenvalues crosses zero [m/s]
+    (a coarse grid: the 12-car models have over 1000 states)."""
     veh = ref.rail_vehicle_from_orchestration(orch)
-    grow = lambda V: np.linalg.eigvals(veh.state_matrix(V)).real.max()  # noqa: E731
-    grid = np.linspace(lo, hi, n)
-    prev = grow(grid[0])
-    for a, b in zip(grid[:-1], grid[1:]):
-        gb = grow(b)
-        if prev < 0 <= gb:
-            while b - a > tol * a:
-                m = 0.5 * (a + b)
-                a, b = (m, b) if grow(m) < 0 else (a, m)
-            return 0.5 * (a + b)
-        prev = gb
-    return None
+    return ref.eigen_critical_speed(veh.state_matrix, lo, hi, tol=1e-5, points=24)
 
 
 def cosim_vcr(layout, v_eig, tmp, workers):

@@ -78,7 +78,7 @@ class Batch:
 
     @property
     def metrics_key(self) -> str:
-        return _metrics.key(self.metrics + ([{"critical_speed": self.critical_speed}] if self.critical_speed else []))
+        return _metrics.key(self.metrics)  # a critical-speed run's key adds its settings (run())
 
     @property
     def metric_names(self) -> list[str]:
@@ -293,11 +293,10 @@ def check_critical_speed(cs, where: str) -> dict:
             raise CosimError(f"{where}.{k}: expected a speed > 0 [m/s], got {cs.get(k)!r}")
     if cs["min"] >= cs["max"]:
         raise CosimError(f"{where}: expected min < max, got {cs['min']} and {cs['max']} m/s")
-    for k, kind in (("points", int), ("workers", int), ("tolerance", float), ("stop_time", float)):
+    for k, types in (("points", int), ("workers", int), ("tolerance", (int, float)), ("stop_time", (int, float))):
         v = cs.get(k)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float) if kind is float else int)
-                              or v <= 0):
-            raise CosimError(f"{where}.{k}: expected a positive {'integer' if kind is int else 'number'}, got {v!r}")
+        if v is not None and (isinstance(v, bool) or not isinstance(v, types) or v <= 0):
+            raise CosimError(f"{where}.{k}: expected a positive {'integer' if types is int else 'number'}, got {v!r}")
     return dict(cs)
 
 
