@@ -276,6 +276,9 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             where = f"instances.{inst}.parameters.{pname}"
             from_cli = any(s.split("=", 1)[0] == f"{inst}.{pname}" for s in sets)
             prefix = f"--set {inst}.{pname}" if from_cli else f"{orch.path}: {where}"
+            if pname in info.arrays:
+                _check_array(prefix, inst, pname, info, value)
+                continue
             if pname not in info.variables or pname not in settable:
                 raise CosimError(f"{prefix}: {inst!r} has no parameter {pname!r}; its parameters are "
                                  f"{', '.join(n for n in settable if info.variables[n].causality == 'parameter')}")
@@ -285,6 +288,26 @@ def _check_parameters(orch: Orchestration, sets) -> None:
                 raise CosimError(f"{prefix}: expected a {var.type} value, got {value!r}")
             if var.type == "Real":
                 _check_range(prefix, f"{inst}.{pname}", var, float(value))
+
+
+def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
+    """A whole FMI 3.0 array parameter: as many values as elements (nested lists by row), each of its type."""
+    elements = info.arrays[pname]
+    first = info.variables[elements[0]]
+    if first.causality not in ("parameter", "input") or first.variability == "constant":
+        raise CosimError(f"{prefix}: {inst}.{pname} is not a parameter ({first.causality})")
+    flat = _flatten(value)
+    if len(flat) != len(elements):
+        raise CosimError(f"{prefix}: {inst}.{pname} has {len(elements)} elements, got {len(flat)} values")
+    for name, x in zip(elements, flat):
+        if not isinstance(x, _PY_TYPES[first.type]) or (first.type != "Boolean" and isinstance(x, bool)):
+            raise CosimError(f"{prefix}: expected {first.type} values for {inst}.{pname}, got {x!r} for {name}")
+        if first.type == "Real":
+            _check_range(prefix, f"{inst}.{name}", first, float(x))
+
+
+def _flatten(value) -> list:
+    return [y for x in value for y in _flatten(x)] if isinstance(value, list) else [value]
 
 
 def _check_range(prefix: str, name: str, var, value: float) -> None:

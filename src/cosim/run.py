@@ -13,7 +13,7 @@ import cosim
 from cosim import orchestration as _orch
 from cosim import tracks as _track
 from cosim.errors import CosimError, RunInterrupted, SimulationStopped
-from cosim.fmi.instance import FmuInstance
+from cosim.fmi.instance import FmuInstance, open_instance
 from cosim.logs import McapLog
 from cosim.coupling.master import Master, RunStats
 from cosim.coupling.sources import ExternalInputs, TimeSource
@@ -244,7 +244,7 @@ def instantiate(orch: _orch.Orchestration) -> dict[str, FmuInstance]:
     instances: dict[str, FmuInstance] = {}
     try:
         for name in orch.instances:
-            fmu = FmuInstance(name, orch.fmus[name])
+            fmu = open_instance(name, orch.fmus[name])
             fmu.instantiate()
             instances[name] = fmu
             for pname, value in orch.parameters(name).items():

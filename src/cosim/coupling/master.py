@@ -241,7 +241,8 @@ class Master:
     def _fmu_failed(self, comp, what: str):
         for name, fmu in self.inst.items():
             if fmu.raw()[0].value == comp.value:
-                raise SimulationStopped(f"{name}: {what} failed at t = {self.t:.6g} s: {fmu.last_message()}")
+                raise SimulationStopped(f"{name}: {fmu.call_name(what)} failed at t = {self.t:.6g} s: "
+                                        f"{fmu.last_message()}")
         raise SimulationStopped(f"{what} failed at t = {self.t:.6g} s")
 
     def _solve_initial_loops(self) -> int:

@@ -25,6 +25,19 @@ _LIVE: dict[str, "FmuInstance"] = {}
 _ABANDONED: list["FmuInstance"] = []  # instances left after a failed initialisation (see abandon)
 
 
+def register_live(fmu: "FmuInstance") -> None:
+    _LIVE[fmu.name] = fmu
+
+
+def open_instance(name: str, info: FmuInfo) -> "FmuInstance":
+    """An (uninstantiated) instance of the FMU's own FMI version."""
+    if info.fmi_version == "3.0":
+        from cosim.fmi.instance3 import Fmu3Instance
+
+        return Fmu3Instance(name, info)
+    return FmuInstance(name, info)
+
+
 class FmuInstance:
     """A live instance of an FMU (co-simulation, FMI 2.0)."""
 
@@ -99,16 +112,14 @@ class FmuInstance:
         allows only fmi2FreeInstance there, and pythonfmu 0.7 crashes (SIGSEGV) on that call
         after one of its instances raised during initialisation, when the extraction folder is
         reused; the instance is left to the process (a few kB), its logger kept alive."""
-        if _LIVE.get(self.name) is self:
-            del _LIVE[self.name]
+        self._unregister()
         if self._slave is not None:
             _ABANDONED.append(self)
             self._slave = None
 
     def terminate(self) -> None:
         """fmi2Terminate, then fmi2FreeInstance (the library stays loaded)."""
-        if _LIVE.get(self.name) is self:
-            del _LIVE[self.name]
+        self._unregister()
         if self._slave is not None:
             try:
                 self._slave.terminate()
@@ -118,6 +129,15 @@ class FmuInstance:
             except Exception:  # noqa: BLE001 - best effort at shutdown
                 pass
             self._slave = None
+
+    def _unregister(self) -> None:
+        if _LIVE.get(self.name) is self:
+            del _LIVE[self.name]
+
+    @staticmethod
+    def call_name(generic: str) -> str:
+        """The FMI function a failure names (the master speaks FMI 2.0's names)."""
+        return generic
 
     # -- variables by name (set-up time, not the hot loop) -----------------------
     def set_parameter(self, name: str, value) -> None:

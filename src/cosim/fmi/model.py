@@ -1,8 +1,13 @@
 """What cosim knows of an FMU file before instantiating it: its variables and capabilities.
 
-Read from modelDescription.xml with fmpy (FMI 2.0 co-simulation); output
+Read from modelDescription.xml with fmpy (FMI 2.0 or 3.0 co-simulation); output
 dependencies (direct feedthrough) come from ModelStructure, so the coupling
 plan can be built from model descriptions alone.
+
+FMI 3.0 variables are given cosim's four signal types (Float32/Float64 are Real,
+every Int/UInt an Integer) and keep their own in ``fmi_type``; an array is
+expanded into one scalar per element named ``name[i]`` / ``name[i,j]`` (1-based,
+row-major), all sharing the array's value reference.
 """
 from __future__ import annotations
 
@@ -13,6 +18,12 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from cosim.errors import CosimError
+
+
+FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+              "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer",
+              "UInt64": "Integer", "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration",
+              "Binary": "Binary", "Clock": "Clock"}
 
 
 def _typed(vtype: str, start):
@@ -26,6 +37,14 @@ def _typed(vtype: str, start):
     if vtype == "Real":
         return float(start)
     return start
+
+
+def _elements(shape: tuple) -> list[str]:
+    """Index suffixes of an array's elements, row-major and 1-based: ['[1]', '[2]'] or ['[1,1]', …]."""
+    out = [""]
+    for n in shape:
+        out = [f"{o},{k}" if o else f"{k}" for o in out for k in range(1, n + 1)]
+    return [f"[{o}]" for o in out]
 
 
 def _number(text) -> float | None:
@@ -48,6 +67,9 @@ class Variable:
     depends_on: list[str] | None = None  # outputs: inputs read directly (None: unknown → all)
     min: float | None = None  # Real: the valid range the modelDescription declares
     max: float | None = None
+    fmi_type: str = ""  # the FMI type (FMI 3.0: Float32, Int8, UInt64, …; FMI 2.0: as ``type``)
+    element: int | None = None  # FMI 3.0 array element: its index in the flat (row-major) array
+    size: int = 1  # elements of the array the variable belongs to
 
 
 @dataclass
@@ -63,6 +85,8 @@ class FmuInfo:
     can_serialize_state: bool
     can_vary_step: bool = True  # canHandleVariableCommunicationStepSize
     model_description_xml: bytes = field(repr=False, default=b"")
+    fmi_version: str = "2.0"
+    arrays: dict[str, list[str]] = field(default_factory=dict)  # FMI 3.0 array name -> its element names
 
     @classmethod
     def read(cls, path: Path) -> "FmuInfo":
@@ -72,20 +96,24 @@ class FmuInfo:
         try:
             md = read_model_description(str(path))
         except Exception as e:  # noqa: BLE001 - any unreadable archive is the user's file
-            raise CosimError(f"{path}: not a readable FMI 2.0 FMU ({e})") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
-            raise CosimError(f"{path}: cosim runs FMI 2.0 co-simulation FMUs; this is FMI {md.fmiVersion}"
-                             f"{'' if md.coSimulation else ' without co-simulation'}")
-        variables = {}
-        for v in md.modelVariables:
-            variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                         _typed(v.type, v.start), getattr(v, "unit", None), v.description,
-                                         min=_number(getattr(v, "min", None)), max=_number(getattr(v, "max", None)))
+            raise CosimError(f"{path}: not a readable FMU ({e})") from None
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise CosimError(f"{path}: cosim runs FMI 2.0 and 3.0 co-simulation FMUs; this is FMI {md.fmiVersion}")
+        if md.coSimulation is None:
+            kinds = [k for k, i in (("model exchange", md.modelExchange),
+                                    ("scheduled execution", getattr(md, "scheduledExecution", None))) if i]
+            raise CosimError(f"{path}: this FMI {md.fmiVersion} FMU has no co-simulation interface "
+                             f"({' and '.join(kinds) or 'none'} only); cosim runs co-simulation FMUs")
+        three = md.fmiVersion == "3.0"
+        variables, arrays = (_variables3(path, md) if three else (_variables2(md), {}))
         inputs = [n for n, v in variables.items() if v.causality == "input"]
+        by_name = {n: [n] for n in variables} | arrays
         for u in md.outputs:
             deps = u.dependencies
-            variables[u.variable.name].depends_on = inputs if deps is None else \
-                [d.name for d in deps if d.causality == "input"]
+            depends = inputs if deps is None else [e for d in deps if d.causality == "input"
+                                                   for e in by_name.get(d.name, [])]
+            for e in by_name.get(u.variable.name, []):
+                variables[e].depends_on = depends
         for v in variables.values():
             if v.causality == "output" and v.depends_on is None:
                 v.depends_on = inputs
@@ -94,7 +122,51 @@ class FmuInfo:
         cs = md.coSimulation
         return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
                    bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate),
-                   bool(cs.canHandleVariableCommunicationStepSize), xml)
+                   bool(cs.canHandleVariableCommunicationStepSize), xml, md.fmiVersion, arrays)
 
     def names(self, causality: str) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == causality]
+
+
+def _variables2(md) -> dict[str, Variable]:
+    return {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
+                             _typed(v.type, v.start), getattr(v, "unit", None), v.description,
+                             min=_number(getattr(v, "min", None)), max=_number(getattr(v, "max", None)),
+                             fmi_type=v.type)
+            for v in md.modelVariables}
+
+
+def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str]]]:
+    """FMI 3.0 variables in cosim's types, arrays expanded to their elements; clocks refused."""
+    variables: dict[str, Variable] = {}
+    arrays: dict[str, list[str]] = {}
+    for v in md.modelVariables:
+        if v.causality == "independent":
+            continue
+        if v.type == "Clock" or getattr(v, "clocks", None):
+            raise CosimError(f"{path}: {v.name} is {'a clock' if v.type == 'Clock' else 'clocked'}; clocks need "
+                             f"event mode or scheduled execution, which cosim's fixed-step co-simulation does not use")
+        kind = FMI3_TYPES.get(v.type, v.type)
+        shape = tuple(v.shape or ())
+        names = [v.name + e for e in _elements(shape)] if shape else [v.name]
+        starts = _starts(v.start, kind, len(names))
+        for k, n in enumerate(names):
+            variables[n] = Variable(n, v.valueReference, kind, v.causality, v.variability, starts[k],
+                                    getattr(v, "unit", None), v.description,
+                                    min=_number(getattr(v, "min", None)), max=_number(getattr(v, "max", None)),
+                                    fmi_type=v.type, element=k if shape else None, size=len(names))
+        if shape:
+            arrays[v.name] = names
+    return variables, arrays
+
+
+def _starts(start, kind: str, n: int) -> list:
+    """An FMI 3.0 start attribute (one value, or an array's values separated by spaces) per element."""
+    if start is None:
+        return [None] * n
+    if kind == "String" or not isinstance(start, str):
+        return [start] * n
+    parts = start.split()
+    if len(parts) != n:
+        parts = (parts or [start]) * n if len(parts) <= 1 else parts[:n] + [parts[-1]] * (n - len(parts))
+    return [_typed(kind, p) for p in parts]
