@@ -296,7 +296,7 @@ def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
     first = info.variables[elements[0]]
     if first.causality not in ("parameter", "input") or first.variability == "constant":
         raise CosimError(f"{prefix}: {inst}.{pname} is not a parameter ({first.causality})")
-    flat = _flatten(value)
+    flat = flatten(value)
     if len(flat) != len(elements):
         raise CosimError(f"{prefix}: {inst}.{pname} has {len(elements)} elements, got {len(flat)} values")
     for name, x in zip(elements, flat):
@@ -306,8 +306,8 @@ def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
             _check_range(prefix, f"{inst}.{name}", first, float(x))
 
 
-def _flatten(value) -> list:
-    return [y for x in value for y in _flatten(x)] if isinstance(value, list) else [value]
+def flatten(value) -> list:
+    return [y for x in value for y in flatten(x)] if isinstance(value, list) else [value]
 
 
 def _check_range(prefix: str, name: str, var, value: float) -> None:

@@ -36,7 +36,9 @@ class ImplicitMaster(Master):
         for name, info in orch.fmus.items():
             if not info.can_get_set_state:
                 raise CosimError(f"{orch.path}: instances.{name}: the implicit master rolls FMUs back, but "
-                                 f"{info.path.name} cannot save its state (canGetAndSetFMUstate is false); "
+                                 f"{info.path.name} cannot save its state ("
+                                 f"{'canGetAndSetFMUState' if info.fmi_version == '3.0' else 'canGetAndSetFMUstate'}"
+                                 f" is false); "
                                  f"use algorithm 'jacobi' or 'gauss-seidel'")
         super().__init__(orch, instances, track_source, logger, logging)
         spec = orch.implicit

@@ -1,0 +1,254 @@
+"""FMI 3.0 co-simulation FMUs beside FMI 2.0: hand-written C FMUs (tests/c_fmu/elements3.c, compiled
+here against fmpy's FMI 3.0 headers, tests/c_fmus3.py) run by `cosim run` and compared with
+`fmpy.simulate_fmu` on the same communication step, mixed with cosim's FMI 2.0 FMUs in a quarter
+car under each algorithm, exported to SSP and back, and refused where cosim cannot run them."""
+import json
+import math
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from conftest import cosim_cli
+from cosim.errors import CosimError
+from cosim.logs import read
+from cosim.run import simulate
+
+H = 1e-3
+ORCHESTRATIONS = Path(__file__).parent.parent / "orchestrations"
+
+
+@pytest.fixture(scope="session")
+def c3(tmp_path_factory):
+    import c_fmus3
+
+    d = tmp_path_factory.mktemp("c_fmus3")
+    return {name: c_fmus3.build(name, d) for name in c_fmus3.MODEL}
+
+
+def single(tmp_path, fmu, parameters, stop=1.0, algorithm="jacobi"):
+    spec = {"description": "one FMI 3.0 FMU", "instances": {"m": {"fmu": str(fmu), "parameters": parameters}},
+            "connections": [], "start_time": 0.0, "stop_time": stop, "step_size": H,
+            "algorithm": {"name": algorithm}}
+    p = tmp_path / "single.json"
+    p.write_text(json.dumps(spec))
+    return read(simulate(p, output=tmp_path / "single.mcap").log_path)
+
+
+def reference(fmu, start_values, stop=1.0):
+    """fmpy's own co-simulation of the FMU, one output per communication step."""
+    return fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=stop, step_size=H, output_interval=H,
+                             start_values=start_values, fmi_type="CoSimulation")
+
+
+def same(a, b):
+    """Equal but for the round-off of the time grid (cosim's h = t[n+1] - t[n] and fmpy's step differ
+    in the last bit, so exp(-h/T) may)."""
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+def same_times(log, ref):
+    n = min(len(log.time), len(ref["time"]))
+    np.testing.assert_allclose(log.time[:n], ref["time"][:n], rtol=0, atol=1e-12)
+    assert n >= int(round(1.0 / H))
+    return n
+
+
+def test_fmi3_test_fmus_pass_fmpy_validate(c3):
+    for f in c3.values():
+        assert validate_fmu(str(f)) == [], f
+
+
+def test_continuous_fmu_matches_fmpy_and_the_exact_lag(tmp_path, c3):
+    p = {"T": 0.1, "x0": 0.5, "u": 2.0}
+    log, ref = single(tmp_path, c3["lag"], p), reference(c3["lag"], p)
+    n = same_times(log, ref)
+    same(log["m.x"][:n], ref["x"][:n])
+    t = log.time
+    np.testing.assert_allclose(log["m.x"], 2.0 + (0.5 - 2.0) * np.exp(-t / 0.1), rtol=0, atol=1e-12)
+
+
+def ball_analytic(t, g, e, h0, t_kick, v_kick):
+    """Height of the ball by events computed here: bounce times from the parabola, the kick at t_kick."""
+    out = np.empty_like(t)
+    t0, h, v, kicked = 0.0, h0, 0.0, False
+    events = []
+    while t0 < t[-1] and len(events) < 200:
+        land = (v + math.sqrt(v * v + 2 * g * h)) / g
+        if not kicked and t0 + land > t_kick:
+            dt = t_kick - t0
+            events.append((t0, h, v))
+            h, v, t0, kicked = h + v * dt - g * dt * dt / 2, v - g * dt + v_kick, t_kick, True
+            continue
+        events.append((t0, h, v))
+        t0, h, v = t0 + land, 0.0, e * (g * land - v)
+    events.append((t0, h, v))
+    for k, tk in enumerate(t):
+        s, hs, vs = max((ev for ev in events if ev[0] <= tk), key=lambda ev: ev[0])
+        dt = tk - s
+        out[k] = hs + vs * dt - g * dt * dt / 2
+    return out, events
+
+
+def test_fmu_with_time_and_state_events_matches_fmpy_and_the_analytic_flight(tmp_path, c3):
+    """Bounces (state events) and a kick at t = 0.7305 s (a time event between communication points)
+    handled inside doStep: the same on each step as fmpy, and the height as computed here."""
+    p = {"g": 9.81, "e": 0.8, "h0": 1.0, "t_kick": 0.7305, "v_kick": 1.5}
+    log, ref = single(tmp_path, c3["ball"], p, stop=1.5), reference(c3["ball"], p, stop=1.5)
+    n = same_times(log, ref)
+    for name in ("h", "v"):
+        same(log[f"m.{name}"][:n], ref[name][:n])
+    np.testing.assert_array_equal(log["m.bounces"][:n], ref["bounces"][:n])
+    h, events = ball_analytic(log.time, **p)
+    np.testing.assert_allclose(log["m.h"], h, rtol=0, atol=1e-9)
+    bounce_times = [ev[0] for ev in events[1:] if ev[1] == 0.0 and ev[0] < log.time[-1]]
+    assert log["m.bounces"][-1] == len(bounce_times) >= 2
+
+
+def test_integer_boolean_string_and_array_variables(tmp_path, c3):
+    """Float32, Int8, Int32, UInt16, Int64, UInt8, Boolean, String and arrays: parameters set whole
+    (A as nested lists) and by element (u[2]), outputs logged by element; the same as fmpy."""
+    A = [[1.0, 0.5, 0.0], [0.0, 2.0, 3.0]]
+    params = {"A": A, "gain": 0.1, "n": -7, "flag": True, "label": "quarter car", "u[1]": 1.5, "u[2]": -2.0}
+    log = single(tmp_path, c3["types"], params)
+    ref = reference(c3["types"], {"A": np.ravel(A).tolist(), "gain": 0.1, "n": -7, "flag": True,
+                                  "label": "quarter car", "u": [1.5, -2.0, 0.0]})
+    n = same_times(log, ref)
+    for k in (1, 2):
+        same(log[f"m.y[{k}]"][:n], ref["y"][:n, k - 1])
+    for name in ("s", "count", "big", "label_length"):
+        np.testing.assert_array_equal(log[f"m.{name}"][:n], ref[name][:n].astype(float))
+    g = float(np.float32(0.1))  # a Float32 parameter
+    assert log["m.y[1]"][-1] == pytest.approx(g * (1.5 - 1.0), rel=1e-15)
+    assert log["m.y[2]"][-1] == pytest.approx(g * (2.0 * -2.0), rel=1e-15)
+    assert log["m.s"][-1] == -7 and log["m.big"][-1] == -7e12 and log["m.label_length"][-1] == len("quarter car")
+    assert log["m.count"][-1] == n - 1
+
+
+def test_array_elements_and_integers_cross_connections(tmp_path, c3):
+    """a.y[2] drives one element of b's input array, a.s (Int32) b's Int8 input; b's other input
+    elements keep the values the orchestration set."""
+    spec = {"description": "two FMI 3.0 FMUs", "instances": {
+        "a": {"fmu": str(c3["types"]), "parameters": {"A": [[1, 0, 0], [0, 1, 0]], "n": 3, "flag": True,
+                                                       "u[2]": 5.0}},
+        "b": {"fmu": str(c3["types"]), "parameters": {"A[2,3]": 10.0, "u[1]": 1.0}}},
+        "connections": [{"from": "a.y[2]", "to": "b.u[3]"}, {"from": "a.s", "to": "b.n"}],
+        "sources": {"s1": {"to": "a.u[1]", "kind": "step", "value": 1.5, "at": 0.0}},
+        "start_time": 0, "stop_time": 0.01, "step_size": H, "algorithm": {"name": "gauss-seidel"}}
+    p = tmp_path / "two.json"
+    p.write_text(json.dumps(spec))
+    log = read(simulate(p, output=tmp_path / "two.mcap").log_path)
+    assert log["a.y[1]"][-1] == 1.5 and log["a.y[2]"][-1] == 5.0
+    assert log["b.y[1]"][-1] == 1.0 + 3 * 5.0 and log["b.y[2]"][-1] == 4.0 + 10 * 5.0
+    assert log["b.s"][-1] == -3
+
+
+def quarter_car(tmp_path, tyre, algorithm):
+    spec = json.loads((ORCHESTRATIONS / "quarter_car_passive.json").read_text())
+    spec["instances"]["tyre"]["fmu"] = str(tyre)
+    spec["algorithm"] = {"name": algorithm, "extrapolation": 2}
+    spec["track"]["file"] = str(ORCHESTRATIONS / spec["track"]["file"])
+    spec["stop_time"] = 1.5
+    p = tmp_path / f"qc_{algorithm}_{'fmi3' if tyre != 'tyre' else 'fmi2'}.json"
+    p.write_text(json.dumps(spec))
+    return p
+
+
+@pytest.mark.parametrize("algorithm", ["auto", "jacobi", "gauss-seidel", "implicit"])
+def test_quarter_car_with_an_fmi3_tyre_matches_the_all_fmi2_run(algorithm, tmp_path, c3, built_fmus):
+    """The tyre as an FMI 3.0 FMU (the same equations, in C), bodies and strut cosim's FMI 2.0 FMUs:
+    every logged signal as in the all-FMI 2.0 run (auto uses the tyre's impedance outputs)."""
+    logs = [read(simulate(quarter_car(tmp_path, t, algorithm),
+                          output=tmp_path / f"{algorithm}_{k}.mcap").log_path)
+            for k, t in enumerate(("tyre", c3["tyre"]))]
+    for s in ("body.top.z.a", "wheel.top.z.x", "tyre.top.z.F", "strut.top.z.F"):
+        a, b = logs[0][s], logs[1][s]
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.max(np.abs(a)))
+    assert np.max(np.abs(logs[1]["body.top.z.a"])) > 5.0  # the step excited the car
+
+
+def test_mixed_system_round_trips_through_ssp(tmp_path, c3, built_fmus):
+    p = quarter_car(tmp_path, c3["tyre"], "gauss-seidel")
+    ssp = tmp_path / "qc.ssp"
+    assert cosim_cli("export-ssp", p, "-o", ssp).returncode == 0
+    with zipfile.ZipFile(ssp) as z:
+        fmus = [n for n in z.namelist() if n.endswith(".fmu")]
+        assert len(fmus) == 3  # mass, strut (FMI 2.0) and the FMI 3.0 tyre
+    direct = read(simulate(p, output=tmp_path / "direct.mcap").log_path)
+    r = cosim_cli("run", ssp, "-o", tmp_path / "via_ssp.mcap")
+    assert r.returncode == 0, r.stderr
+    via = read(tmp_path / "via_ssp.mcap")
+    np.testing.assert_array_equal(via["body.top.z.a"], direct["body.top.z.a"])
+
+
+def test_array_parameters_survive_ssp_as_elements(tmp_path, c3):
+    spec = {"description": "types", "instances": {"m": {"fmu": str(c3["types"]), "parameters": {
+        "A": [[2, 0, 0], [0, 0, 1]], "u[1]": 3.0, "u[3]": 4.0}}},
+        "connections": [], "start_time": 0.0, "stop_time": 0.01, "step_size": H, "algorithm": "jacobi"}
+    p = tmp_path / "arr.json"
+    p.write_text(json.dumps(spec))
+    assert cosim_cli("export-ssp", p, "-o", tmp_path / "arr.ssp").returncode == 0
+    r = cosim_cli("run", tmp_path / "arr.ssp", "-o", tmp_path / "arr.mcap")
+    assert r.returncode == 0, r.stderr
+    log = read(tmp_path / "arr.mcap")
+    assert log["m.y[1]"][-1] == 6.0 and log["m.y[2]"][-1] == 4.0
+
+
+def test_implicit_master_refuses_an_fmi3_fmu_without_state_save(tmp_path, c3):
+    spec = {"description": "lag", "instances": {"m": {"fmu": str(c3["lag_nostate"]), "parameters": {"u": 1.0}}},
+            "connections": [], "start_time": 0.0, "stop_time": 0.1, "step_size": H, "algorithm": "implicit"}
+    p = tmp_path / "nostate.json"
+    p.write_text(json.dumps(spec))
+    r = cosim_cli("run", p, "-o", tmp_path / "n.mcap")
+    assert r.returncode == 2
+    line = r.stderr.strip()
+    assert len(line.splitlines()) == 1 and "instances.m" in line and "canGetAndSetFMUState is false" in line
+    assert cosim_cli("run", p, "--algorithm", "jacobi", "-o", tmp_path / "j.mcap").returncode == 0
+
+
+def rewritten(src, dest, edit):
+    """A copy of an FMU whose modelDescription.xml is edited (the binary unchanged)."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            zout.writestr(item, edit(data.decode()).encode() if item == "modelDescription.xml" else data)
+    return dest
+
+
+def test_what_cosim_cannot_run_is_refused_naming_the_capability(tmp_path, c3):
+    me = rewritten(c3["lag"], tmp_path / "me.fmu", lambda x: x.replace("<CoSimulation", "<ModelExchange").replace(
+        ' canHandleVariableCommunicationStepSize="true"', "").replace(' hasEventMode="false"', ""))
+    clocked = rewritten(c3["lag"], tmp_path / "clock.fmu", lambda x: x.replace(
+        "<Float64 name=\"u\"", '<Clock name="tick" valueReference="9" causality="input" intervalVariability="triggered"/>'
+        "\n    <Float64 name=\"u\""))
+    cases = [(me, "no co-simulation interface (model exchange only)"),
+             (clocked, "tick is a clock; clocks need event mode or scheduled execution")]
+    for fmu, expected in cases:
+        spec = {"description": "x", "instances": {"m": {"fmu": str(fmu)}}, "connections": [],
+                "start_time": 0.0, "stop_time": 0.1, "step_size": H, "algorithm": "jacobi"}
+        p = tmp_path / f"{fmu.stem}.json"
+        p.write_text(json.dumps(spec))
+        r = cosim_cli("run", p, "-o", tmp_path / f"{fmu.stem}.mcap")
+        assert r.returncode == 2, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and expected in r.stderr, r.stderr
+
+
+def test_bad_array_parameters_and_string_connections_are_one_line(tmp_path, c3):
+    base = {"description": "types", "instances": {"a": {"fmu": str(c3["types"])}, "b": {"fmu": str(c3["types"])}},
+            "connections": [], "start_time": 0.0, "stop_time": 0.01, "step_size": H, "algorithm": "jacobi"}
+    cases = [({"A": [1, 2, 3]}, [], "a.A has 6 elements, got 3 values"),
+             ({"A": [[1, 2, 3], [4, 5, "x"]]}, [], "expected Real values for a.A, got 'x' for A[2,3]"),
+             ({"u[4]": 1.0}, [], "'a' has no parameter 'u[4]'"),
+             ({}, [{"from": "a.label", "to": "b.label"}], "is not an input")]
+    for k, (params, conns, expected) in enumerate(cases):
+        spec = json.loads(json.dumps(base))
+        spec["instances"]["a"]["parameters"] = params
+        spec["connections"] = conns
+        p = tmp_path / f"bad{k}.json"
+        p.write_text(json.dumps(spec))
+        with pytest.raises(CosimError, match=None) as e:
+            simulate(p, log=False)
+        assert expected in str(e.value) and "\n" not in str(e.value), str(e.value)
