@@ -252,3 +252,22 @@ def test_bad_array_parameters_and_string_connections_are_one_line(tmp_path, c3):
         with pytest.raises(CosimError, match=None) as e:
             simulate(p, log=False)
         assert expected in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+def test_structural_and_binary_parameters_are_refused_by_name(tmp_path, c3):
+    extra = ('<UInt64 name="N" valueReference="20" causality="structuralParameter" variability="fixed" start="3"/>'
+             '<Binary name="blob" valueReference="21" causality="parameter" variability="fixed">'
+             '<Start value="00ff"/></Binary>\n    <Float64 name="u"')
+    fmu = rewritten(c3["types"], tmp_path / "extra.fmu", lambda x: x.replace('<Float64 name="u"', extra, 1))
+    for params, expected in (({"N": 4}, "m.N is a structural parameter"),
+                             ({"blob": "0a"}, "m.blob is a Binary variable")):
+        spec = {"description": "x", "instances": {"m": {"fmu": str(fmu), "parameters": params}}, "connections": [],
+                "start_time": 0.0, "stop_time": 0.01, "step_size": H, "algorithm": "jacobi"}
+        p = tmp_path / "extra.json"
+        p.write_text(json.dumps(spec))
+        r = cosim_cli("run", p, "-o", tmp_path / "x.mcap")
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and expected in r.stderr, r.stderr
+    spec["instances"]["m"]["parameters"] = {"gain": 2.0}  # the unset Binary parameter does not stop a run
+    p.write_text(json.dumps(spec))
+    r = cosim_cli("run", p, "-o", tmp_path / "ok.mcap")
+    assert r.returncode == 0, r.stderr

@@ -279,6 +279,13 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             if pname in info.arrays:
                 _check_array(prefix, inst, pname, info, value)
                 continue
+            var = info.variables.get(pname)
+            if var is not None and var.causality == "structuralParameter":
+                raise CosimError(f"{prefix}: {inst}.{pname} is a structural parameter (it sizes arrays); cosim "
+                                 f"takes array sizes from the model description and cannot change it")
+            if var is not None and var.type not in _PY_TYPES:
+                raise CosimError(f"{prefix}: {inst}.{pname} is a {var.fmi_type} variable; cosim sets Real, "
+                                 f"Integer, Boolean, Enumeration and String values only")
             if pname not in info.variables or pname not in settable:
                 raise CosimError(f"{prefix}: {inst!r} has no parameter {pname!r}; its parameters are "
                                  f"{', '.join(n for n in settable if info.variables[n].causality == 'parameter')}")

@@ -44,7 +44,7 @@ def effective_parameters(orch: _orch.Orchestration, instance: str) -> dict:
     conv = {"Real": float, "Integer": int, "Enumeration": int, "String": str,
             "Boolean": lambda v: v if isinstance(v, bool) else str(v).lower() in ("true", "1")}
     out = {n: conv[v.type](v.start) for n, v in orch.fmus[instance].variables.items()
-           if v.causality == "parameter" and v.start is not None}
+           if v.causality == "parameter" and v.start is not None and v.type in conv}
     out.update(orch.parameters(instance))
     return out
 

@@ -184,7 +184,7 @@ class Binding3:
         for slot, n in enumerate(names):
             v = fmu.info.variables[n]
             if v.type not in ("Real", "Integer", "Enumeration", "Boolean"):
-                raise CosimError(f"{fmu.name}.{n}: {v.fmi_type} variables can be parameters, not connected signals")
+                raise CosimError(f"{fmu.name}.{n}: {v.fmi_type} variables cannot be connected")
             groups.setdefault(_CALL[v.fmi_type], {}).setdefault(v.vr, [v.size]).append((slot, v.element or 0))
         self.groups = []
         for t, by_vr in groups.items():

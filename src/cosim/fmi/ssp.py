@@ -35,7 +35,7 @@ in the SSV are declared as ``parameter`` connectors.
 
 ``load`` reads an ``.ssp`` back into an :class:`~cosim.orchestration.Orchestration`
 (extracted safely, once per archive content: :mod:`cosim.fmi.extract`), so ``cosim run SYSTEM.ssp``
-takes the same options as a JSON run.  Any SSP 1.0 system of FMI 2.0
+takes the same options as a JSON run.  Any SSP 1.0 system of FMI 2.0 or 3.0
 co-simulation FMUs with one-to-one connections imports; one without the
 cosim annotation runs with the default algorithm (auto), extrapolation 1 and the step size
 ``stop_time / 1000`` unless ``--step-size`` says otherwise.
