@@ -271,3 +271,71 @@ def test_structural_and_binary_parameters_are_refused_by_name(tmp_path, c3):
     p.write_text(json.dumps(spec))
     r = cosim_cli("run", p, "-o", tmp_path / "ok.mcap")
     assert r.returncode == 0, r.stderr
+
+
+REFERENCE = Path(__file__).parent / "data" / "reference_fmus"
+# inputs and parameters given to both cosim and fmpy (the rest at their start values)
+REFERENCE_VALUES = {
+    "Feedthrough": {"Float64_continuous_input": 1.5, "Float32_discrete_input": 0.25, "Int8_input": -3,
+                    "UInt16_input": 7, "Int32_input": -4, "Int64_input": 123456789, "UInt64_input": 5,
+                    "Boolean_input": True, "Enumeration_input": 2, "Float64_tunable_parameter": 2.5},
+    "StateSpace": {"u": [1.0, 2.0, 3.5], "x0": [0.5, 0.0, -1.0]},
+    "Dahlquist": {"k": 2.0}, "VanDerPol": {"mu": 1.5}, "BouncingBall": {"e": 0.6}}
+
+
+@pytest.mark.parametrize("fmu", sorted(REFERENCE.glob("fmi*/*.fmu")), ids=lambda p: f"{p.parent.name}-{p.stem}")
+def test_reference_fmus_match_fmpy_on_the_same_step(fmu, tmp_path):
+    """Every output of the Modelica Association's Reference FMUs (FMI 3.0 and 2.0), as cosim runs
+    them, equals fmpy.simulate_fmu's on the FMU's own default step."""
+    md = fmpy.read_model_description(str(fmu))
+    names = {v.name for v in md.modelVariables}
+    values = {k: v for k, v in REFERENCE_VALUES.get(fmu.stem, {}).items() if k in names}
+    de = md.defaultExperiment
+    h = float(de.stepSize) if de and de.stepSize else 0.01
+    stop = min(float(de.stopTime) if de and de.stopTime else 2.0, 3.0)
+    spec = {"description": fmu.stem, "instances": {"m": {"fmu": str(fmu), "parameters": values}},
+            "connections": [], "start_time": 0.0, "stop_time": stop, "step_size": h, "algorithm": "jacobi"}
+    p = tmp_path / "ref.json"
+    p.write_text(json.dumps(spec))
+    log = read(simulate(p, output=tmp_path / "ref.mcap").log_path)
+    ref = fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=stop, step_size=h, output_interval=h,
+                            start_values=values, fmi_type="CoSimulation")
+    assert len(log.time) == len(ref) == int(round(stop / h)) + 1
+    compared = 0
+    for name in ref.dtype.names[1:]:
+        col = np.asarray(ref[name], dtype=float)
+        for k, column in enumerate(col.T if col.ndim == 2 else [col]):
+            signal = f"m.{name}[{k + 1}]" if col.ndim == 2 else f"m.{name}"
+            np.testing.assert_array_equal(log[signal], column, err_msg=signal)
+            compared += 1
+    assert compared >= 1
+    moving = [s for s in log.signals if s.startswith("m.") and np.ptp(log[s]) > 0]
+    assert moving or fmu.stem == "Feedthrough", "the run shows no dynamics"
+
+
+def test_reference_fmus_connect_across_fmi_versions_and_roll_back(tmp_path):
+    """FMI 2.0 Dahlquist drives the FMI 3.0 Feedthrough, whose Float64, Int32 and Boolean outputs drive
+    the FMI 2.0 Feedthrough; under the implicit master (every step saved and restored in all three):
+    Dahlquist as it runs alone in fmpy, each feedthrough copying its input on the same step."""
+    dahlquist = REFERENCE / "fmi2" / "Dahlquist.fmu"
+    spec = {"description": "mixed reference FMUs", "instances": {
+        "d": {"fmu": str(dahlquist), "parameters": {"k": 2.0}},
+        "f": {"fmu": str(REFERENCE / "fmi3" / "Feedthrough.fmu"), "parameters": {"Int32_input": -4,
+                                                                                "Boolean_input": True}},
+        "g": {"fmu": str(REFERENCE / "fmi2" / "Feedthrough.fmu")}},
+        "connections": [{"from": "d.x", "to": "f.Float64_continuous_input"},
+                        {"from": "f.Float64_continuous_output", "to": "g.Float64_continuous_input"},
+                        {"from": "f.Int32_output", "to": "g.Int32_input"},
+                        {"from": "f.Boolean_output", "to": "g.Boolean_input"}],
+        "start_time": 0.0, "stop_time": 1.0, "step_size": 0.1, "algorithm": "implicit"}
+    p = tmp_path / "mixed.json"
+    p.write_text(json.dumps(spec))
+    log = read(simulate(p, output=tmp_path / "mixed.mcap").log_path)
+    alone = fmpy.simulate_fmu(str(dahlquist), stop_time=1.0, step_size=0.1, output_interval=0.1,
+                              start_values={"k": 2.0}, fmi_type="CoSimulation")
+    np.testing.assert_allclose(log["d.x"], alone["x"], rtol=1e-12)
+    assert np.ptp(log["d.x"]) > 0.5
+    np.testing.assert_array_equal(log["f.Float64_continuous_output"], log["d.x"])
+    np.testing.assert_array_equal(log["g.Float64_continuous_output"], log["d.x"])
+    assert np.all(log["g.Int32_output"] == -4) and np.all(log["g.Boolean_output"] == 1.0)
+

@@ -81,6 +81,16 @@ class Orchestration:
     def parameters(self, instance: str) -> dict:
         return self.instances[instance].get("parameters", {})
 
+    def scalar_parameters(self, instance: str) -> dict:
+        """The instance's parameters with every whole FMI 3.0 array given as its elements."""
+        info, out = self.fmus[instance], {}
+        for pname, value in self.parameters(instance).items():
+            if pname in info.arrays:
+                out.update(zip(info.arrays[pname], flatten(value)))
+            else:
+                out[pname] = value
+        return out
+
     def logged(self, signal: str) -> bool:
         return any(fnmatch.fnmatchcase(signal, p) for p in self.log_patterns)
 

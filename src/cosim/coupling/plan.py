@@ -230,7 +230,7 @@ def _start_values(orch, table: SignalTable) -> dict[int, float]:
     """Inputs before the first evaluation: the orchestration's value for an undriven input, else the start."""
     values = {}
     for i, reg in table.regions.items():
-        given = orch.parameters(i)
+        given = orch.scalar_parameters(i)
         for n in table.variables[i][reg.driven - reg.start:]:
             value = given.get(n, orch.fmus[i].variables[n].start)
             if value is not None:

@@ -185,34 +185,36 @@ class Binding3:
             v = fmu.info.variables[n]
             if v.type not in ("Real", "Integer", "Enumeration", "Boolean"):
                 raise CosimError(f"{fmu.name}.{n}: {v.fmi_type} variables cannot be connected")
-            groups.setdefault(_CALL[v.fmi_type], {}).setdefault(v.vr, [v.size]).append((slot, v.element or 0))
+            groups.setdefault(_CALL[v.fmi_type], {}).setdefault(v.vr, [v.size, n]).append((slot, v.element or 0))
         self.groups = []
         for t, by_vr in groups.items():
             vrs = list(by_vr)
             sizes = [by_vr[r][0] for r in vrs]
             starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-            slots = np.array([s for r in vrs for s, _ in by_vr[r][1:]], dtype=int)
-            flat = np.array([starts[k] + e for k, r in enumerate(vrs) for _, e in by_vr[r][1:]], dtype=int)
+            slots = np.array([s for r in vrs for s, _ in by_vr[r][2:]], dtype=int)
+            flat = np.array([starts[k] + e for k, r in enumerate(vrs) for _, e in by_vr[r][2:]], dtype=int)
             total = int(sum(sizes))
             values = (_CTYPES[t] * total)()
             arr = np.ctypeslib.as_array(values) if t != "Boolean" else None
             vr_arr = (ctypes.c_uint * len(vrs))(*vrs)
             self.groups.append((t, slots, flat, vr_arr, ctypes.c_size_t(len(vrs)), values, arr,
                                 ctypes.c_size_t(total), fmu._fn[f"Set{t}"], fmu._fn[f"Get{t}"]))
-        self._prime(fmu)
+            self._prime(fmu, t, values, [by_vr[r][1] for r in vrs])
 
-    def _prime(self, fmu: Fmu3Instance) -> None:
-        """Start every whole array from its values as last set (else the start values): elements the
-        binding does not own are sent as they are."""
-        for t, slots, flat, vrs, nvr, values, arr, total, f_set, f_get in self.groups:
-            k = 0
-            for vr in vrs:
-                names = [n for n, v in fmu.info.variables.items() if v.vr == vr and _CALL.get(v.fmi_type) == t]
-                last = fmu._arrays.get(vr)
-                for j, n in enumerate(names):
-                    s = fmu.info.variables[n].start if last is None else last[j]
-                    values[k] = (bool(s) if t == "Boolean" else s) if s is not None else 0
-                    k += 1
+    @staticmethod
+    def _prime(fmu: Fmu3Instance, t: str, values, names: list[str]) -> None:
+        """Start every whole array (one per value reference, ``names`` one of its variables each) from
+        its values as last set, else its start values: elements the binding does not own are sent as
+        they are."""
+        k = 0
+        for name in names:
+            v = fmu.info.variables[name]
+            elements = [name] if v.element is None else fmu.info.arrays[name[:name.rindex("[")]]
+            last = fmu._arrays.get(v.vr)
+            for j, e in enumerate(elements):
+                s = fmu.info.variables[e].start if last is None else last[j]
+                values[k] = (bool(s) if t == "Boolean" else s) if s is not None else 0
+                k += 1
 
     def set(self) -> int:
         status = 0

@@ -76,17 +76,6 @@ def _text(value, vtype: str) -> str:
     return str(int(value)) if vtype in ("Integer", "Enumeration") else str(value)
 
 
-def _elementwise(info, parameters: dict) -> dict:
-    """Parameters with every whole FMI 3.0 array given as its elements (SSP 1.0 has no arrays)."""
-    out = {}
-    for pname, value in parameters.items():
-        if pname in info.arrays:
-            out.update(zip(info.arrays[pname], _orch.flatten(value)))
-        else:
-            out[pname] = value
-    return out
-
-
 def _same(value, start, vtype: str) -> bool:
     if start is None:
         return False
@@ -142,7 +131,7 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
     params: list[tuple[str, str, object]] = []  # (instance.parameter, type, value)
     for inst in orch.instances:
         info = orch.fmus[inst]
-        for pname, value in _elementwise(info, orch.parameters(inst)).items():
+        for pname, value in orch.scalar_parameters(inst).items():
             var = info.variables[pname]
             if _same(value, var.start, var.type):
                 continue
