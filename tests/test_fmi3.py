@@ -339,3 +339,38 @@ def test_reference_fmus_connect_across_fmi_versions_and_roll_back(tmp_path):
     np.testing.assert_array_equal(log["g.Float64_continuous_output"], log["d.x"])
     assert np.all(log["g.Int32_output"] == -4) and np.all(log["g.Boolean_output"] == 1.0)
 
+
+
+def test_an_fmu_without_a_binary_for_this_machine_is_one_line(tmp_path, c3):
+    for src, folder in ((c3["lag"], "x86_64-linux"), (REFERENCE / "fmi2" / "Stair.fmu", "linux64")):
+        dest = tmp_path / f"nobin_{src.stem}.fmu"
+        with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+            for item in zin.namelist():
+                if not item.startswith(f"binaries/{folder}/"):
+                    zout.writestr(item, zin.read(item))
+        spec = {"description": "x", "instances": {"m": {"fmu": str(dest)}}, "connections": [],
+                "start_time": 0.0, "stop_time": 0.1, "step_size": H, "algorithm": "jacobi"}
+        p = tmp_path / f"{dest.stem}.json"
+        p.write_text(json.dumps(spec))
+        r = cosim_cli("run", p, "-o", tmp_path / "x.mcap")
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert f"no binaries/{folder}/" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_array_parameters_from_the_command_line(tmp_path):
+    """--set takes a whole array as a JSON list and an element by its index (applied in that order)."""
+    fmu = REFERENCE / "fmi3" / "StateSpace.fmu"
+    spec = {"description": "state space", "instances": {"s": {"fmu": str(fmu)}}, "connections": [],
+            "start_time": 0.0, "stop_time": 0.02, "step_size": 0.01, "algorithm": "jacobi"}
+    p = tmp_path / "ss.json"
+    p.write_text(json.dumps(spec))
+    out = tmp_path / "ss.mcap"
+    r = cosim_cli("run", p, "--set", "s.x0=[0, 0, 0]", "--set", "s.u=[1, 2, 3]", "--set", "s.u[2]=7", "-o", out)
+    assert r.returncode == 0, r.stderr
+    ref = fmpy.simulate_fmu(str(fmu), stop_time=0.02, step_size=0.01, output_interval=0.01,
+                            start_values={"x0": [0.0, 0.0, 0.0], "u": [1.0, 7.0, 3.0]})
+    log = read(out)
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(log[f"s.y[{k}]"], ref["y"][:, k - 1])
+    r = cosim_cli("run", p, "--set", "s.u=[1, 2]", "-o", tmp_path / "bad.mcap")
+    assert r.returncode == 2 and "s.u has 3 elements, got 2 values" in r.stderr

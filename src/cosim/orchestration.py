@@ -145,7 +145,12 @@ def set_parameter(raw: dict, pattern: str, param: str, value) -> list[str]:
 
 
 def parse_value(text: str):
-    """Value of a ``--set`` override: number, true/false, or string."""
+    """Value of a ``--set`` override: number, true/false, a JSON list (an FMI 3.0 array), or string."""
+    if text.strip().startswith("["):
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError:
+            pass
     low = text.strip().lower()
     if low in ("true", "false"):
         return low == "true"

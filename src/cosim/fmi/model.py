@@ -15,6 +15,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import fmpy
 from fmpy import read_model_description
 
 from cosim.errors import CosimError
@@ -117,9 +118,10 @@ class FmuInfo:
         for v in variables.values():
             if v.causality == "output" and v.depends_on is None:
                 v.depends_on = inputs
+        cs = md.coSimulation
         with zipfile.ZipFile(path) as z:
             xml = z.read("modelDescription.xml")
-        cs = md.coSimulation
+            _check_binary(path, z.namelist(), md.fmiVersion, cs.modelIdentifier)
         return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
                    bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate),
                    bool(cs.canHandleVariableCommunicationStepSize), xml, md.fmiVersion, arrays)
@@ -170,3 +172,16 @@ def _starts(start, kind: str, n: int) -> list:
     if len(parts) != n:
         parts = (parts or [start]) * n if len(parts) <= 1 else parts[:n] + [parts[-1]] * (n - len(parts))
     return [_typed(kind, p) for p in parts]
+
+
+def _check_binary(path: Path, members: list[str], version: str, identifier: str) -> None:
+    """The FMU must carry a shared library for this machine (cosim does not compile source FMUs)."""
+    folder = fmpy.platform if version == "2.0" else fmpy.platform_tuple
+    library = f"binaries/{folder}/{identifier}{fmpy.sharedLibraryExtension}"
+    if library in members:
+        return
+    found = sorted({m.split("/")[1] for m in members if m.startswith("binaries/") and m.count("/") >= 2 and
+                    m.split("/")[1]})
+    has = f"it has binaries for {', '.join(found)}" if found else "it has no binaries"
+    raise CosimError(f"{path}: no {library} in the FMU: {has}, and cosim runs compiled FMUs for this "
+                     f"machine ({folder}) only")
