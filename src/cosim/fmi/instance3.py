@@ -175,7 +175,9 @@ class Fmu3Instance(FmuInstance):
 
 class Binding3:
     """A batched get/set between an FMI 3.0 instance and a float64 buffer: per FMI type one call
-    over whole variables (arrays included); elements not in the binding keep their last value."""
+    over whole variables (arrays included); elements not in the binding keep their last value.
+    Whole Float64 variables on consecutive slots are passed as a pointer into the buffer (no copy);
+    the buffer must outlive the binding, as for :meth:`FmuInstance.bind`."""
 
     def __init__(self, fmu: Fmu3Instance, names: list[str], buffer: np.ndarray, offset: int):
         self.view = buffer[offset:offset + len(names)]
@@ -194,12 +196,18 @@ class Binding3:
             slots = np.array([s for r in vrs for s, _ in by_vr[r][2:]], dtype=int)
             flat = np.array([starts[k] + e for k, r in enumerate(vrs) for _, e in by_vr[r][2:]], dtype=int)
             total = int(sum(sizes))
-            values = (_CTYPES[t] * total)()
+            # whole Float64 variables on consecutive slots: the FMU reads and writes the buffer itself
+            direct = t == "Float64" and len(slots) == total and np.array_equal(flat, np.arange(total)) and \
+                np.array_equal(slots, np.arange(slots[0], slots[0] + total))
+            if direct:
+                values = (ctypes.c_double * total).from_address(self.view.ctypes.data + 8 * int(slots[0]))
+            else:
+                values = (_CTYPES[t] * total)()
+                self._prime(fmu, t, values, [by_vr[r][1] for r in vrs])
             arr = np.ctypeslib.as_array(values) if t != "Boolean" else None
             vr_arr = (ctypes.c_uint * len(vrs))(*vrs)
             self.groups.append((t, slots, flat, vr_arr, ctypes.c_size_t(len(vrs)), values, arr,
-                                ctypes.c_size_t(total), fmu._fn[f"Set{t}"], fmu._fn[f"Get{t}"]))
-            self._prime(fmu, t, values, [by_vr[r][1] for r in vrs])
+                                ctypes.c_size_t(total), fmu._fn[f"Set{t}"], fmu._fn[f"Get{t}"], direct))
 
     @staticmethod
     def _prime(fmu: Fmu3Instance, t: str, values, names: list[str]) -> None:
@@ -218,7 +226,10 @@ class Binding3:
 
     def set(self) -> int:
         status = 0
-        for t, slots, flat, vrs, nvr, values, arr, total, f_set, _ in self.groups:
+        for t, slots, flat, vrs, nvr, values, arr, total, f_set, _, direct in self.groups:
+            if direct:
+                status = max(status, f_set(self.comp, vrs, nvr, values, total))
+                continue
             v = self.view[slots]
             if t == "Boolean":
                 for k, x in zip(flat, v):
@@ -230,8 +241,10 @@ class Binding3:
 
     def get(self) -> int:
         status = 0
-        for t, slots, flat, vrs, nvr, values, arr, total, _, f_get in self.groups:
+        for t, slots, flat, vrs, nvr, values, arr, total, _, f_get, direct in self.groups:
             status = max(status, f_get(self.comp, vrs, nvr, values, total))
+            if direct:
+                continue
             if t == "Boolean":
                 self.view[slots] = [1.0 if values[k] else 0.0 for k in flat]
             else:
