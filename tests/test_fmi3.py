@@ -239,9 +239,14 @@ def test_what_cosim_cannot_run_is_refused_naming_the_capability(tmp_path, c3):
 def test_bad_array_parameters_and_string_connections_are_one_line(tmp_path, c3):
     base = {"description": "types", "instances": {"a": {"fmu": str(c3["types"])}, "b": {"fmu": str(c3["types"])}},
             "connections": [], "start_time": 0.0, "stop_time": 0.01, "step_size": H, "algorithm": "jacobi"}
-    cases = [({"A": [1, 2, 3]}, [], "a.A has 6 elements, got 3 values"),
+    shape = "a.A is 2 x 3: give nested lists of that shape (by row) or 6 values in a flat list; got "
+    cases = [({"A": [1, 2, 3]}, [], shape + "3 values"),
+             ({"A": [[1, 2], [3, 4], [5, 6]]}, [], shape + "3 x 2"),  # transposed
+             ({"A": [[[1, 2, 3]], [4, 5, 6]]}, [], shape + "ragged lists"),
              ({"A": [[1, 2, 3], [4, 5, "x"]]}, [], "expected Real values for a.A, got 'x' for A[2,3]"),
              ({"u[4]": 1.0}, [], "'a' has no parameter 'u[4]'"),
+             ({"n": 200}, [], "a.n is Int8: 200 is outside -128 to 127"),
+             ({"gain": 1e40}, [], "a.gain is a Float32; 1e+40 is beyond its range"),
              ({}, [{"from": "a.label", "to": "b.label"}], "is not an input")]
     for k, (params, conns, expected) in enumerate(cases):
         spec = json.loads(json.dumps(base))
@@ -292,15 +297,19 @@ def test_reference_fmus_match_fmpy_on_the_same_step(fmu, tmp_path):
     values = {k: v for k, v in REFERENCE_VALUES.get(fmu.stem, {}).items() if k in names}
     de = md.defaultExperiment
     h = float(de.stepSize) if de and de.stepSize else 0.01
-    stop = min(float(de.stopTime) if de and de.stopTime else 2.0, 3.0)
+    stop = float(de.stopTime) if de and de.stopTime else 2.0
     spec = {"description": fmu.stem, "instances": {"m": {"fmu": str(fmu), "parameters": values}},
             "connections": [], "start_time": 0.0, "stop_time": stop, "step_size": h, "algorithm": "jacobi"}
     p = tmp_path / "ref.json"
     p.write_text(json.dumps(spec))
-    log = read(simulate(p, output=tmp_path / "ref.mcap").log_path)
+    res = simulate(p, output=tmp_path / "ref.mcap")
+    log = read(res.log_path)
     ref = fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=stop, step_size=h, output_interval=h,
                             start_values=values, fmi_type="CoSimulation")
-    assert len(log.time) == len(ref) == int(round(stop / h)) + 1
+    assert len(log.time) == len(ref)
+    np.testing.assert_allclose(log.time, ref["time"], rtol=0, atol=1e-9)
+    # Stair asks to terminate at 9 s (of 10): the run ends there as a finished run, as fmpy's does
+    assert bool(res.stats.ended) == (ref["time"][-1] < stop - h / 2)
     compared = 0
     for name in ref.dtype.names[1:]:
         col = np.asarray(ref[name], dtype=float)
@@ -373,4 +382,97 @@ def test_array_parameters_from_the_command_line(tmp_path):
     for k in (1, 2, 3):
         np.testing.assert_array_equal(log[f"s.y[{k}]"], ref["y"][:, k - 1])
     r = cosim_cli("run", p, "--set", "s.u=[1, 2]", "-o", tmp_path / "bad.mcap")
-    assert r.returncode == 2 and "s.u has 3 elements, got 2 values" in r.stderr
+    assert r.returncode == 2 and "s.u is 3: give nested lists of that shape (by row) or 3 values" in r.stderr
+
+
+def test_the_reference_stair_ends_the_run_when_it_asks_to(tmp_path):
+    fmu = REFERENCE / "fmi3" / "Stair.fmu"
+    spec = {"description": "stair", "instances": {"m": {"fmu": str(fmu)}}, "connections": [],
+            "start_time": 0.0, "stop_time": 12.0, "step_size": 0.2, "algorithm": "implicit"}
+    p = tmp_path / "stair.json"
+    p.write_text(json.dumps(spec))
+    out = tmp_path / "stair.mcap"
+    r = cosim_cli("run", p, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "m asked to end the simulation at t = 9 s" in r.stdout
+    log = read(out)
+    assert log.time[-1] == pytest.approx(9.0) and log["m.counter"][-1] == 10
+    assert log.metadata.get("cosim", {}).get("complete", "true") != "false"
+
+
+def test_array_elements_driven_from_several_places_keep_their_values(tmp_path):
+    """StateSpace as dx/dt = -x + u, y = x: u[1] from a continuous output, u[2] from a discrete one
+    (held: set at the evaluation only), u[3] from the orchestration. y[2], y[3] must be those of
+    StateSpace run alone by fmpy with u = (·, 5, 0.5) under every algorithm."""
+    eye = [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]
+    neg = [[-1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]]
+    zero = [[0.0] * 3] * 3
+    ss = {"A": neg, "B": eye, "C": eye, "D": zero, "x0": [0.0, 0.0, 0.0]}
+    for algorithm in ("jacobi", "gauss-seidel", "implicit"):
+        spec = {"description": "state space fed from two FMUs", "instances": {
+            "d": {"fmu": str(REFERENCE / "fmi3" / "Dahlquist.fmu")},
+            "f": {"fmu": str(REFERENCE / "fmi3" / "Feedthrough.fmu"), "parameters": {"Float64_discrete_input": 5.0}},
+            "s": {"fmu": str(REFERENCE / "fmi3" / "StateSpace.fmu"), "parameters": {**ss, "u[3]": 0.5}}},
+            "connections": [{"from": "d.x", "to": "s.u[1]"}, {"from": "f.Float64_discrete_output", "to": "s.u[2]"}],
+            "start_time": 0.0, "stop_time": 1.0, "step_size": 0.01, "algorithm": algorithm}
+        p = tmp_path / f"ss_{algorithm}.json"
+        p.write_text(json.dumps(spec))
+        log = read(simulate(p, output=tmp_path / f"ss_{algorithm}.mcap").log_path)
+        alone = fmpy.simulate_fmu(str(REFERENCE / "fmi3" / "StateSpace.fmu"), stop_time=1.0, step_size=0.01,
+                                  output_interval=0.01, start_values={
+                                      **{k: np.ravel(v).tolist() for k, v in ss.items()}, "u": [0.0, 5.0, 0.5]})
+        for k in (2, 3):
+            np.testing.assert_allclose(log[f"s.y[{k}]"], alone["y"][:, k - 1], rtol=1e-12, atol=1e-12,
+                                       err_msg=f"{algorithm} y[{k}]")
+        assert log["s.y[2]"][-1] == pytest.approx(5 * (1 - np.exp(-1.0)), rel=2e-2)
+
+
+def test_integers_outside_their_fmi_type_are_refused(tmp_path):
+    """A parameter beyond 2^53 (Int64) or outside its type is refused before the run; a connected
+    value outside the input's type (Int32 -1 into a UInt8) stops the run naming the signal."""
+    ft3 = str(REFERENCE / "fmi3" / "Feedthrough.fmu")
+    for params, expected in (({"Int64_input": 2 ** 63 - 1}, "cosim carries integers exactly up to 2^53"),
+                             ({"UInt8_input": 300}, "f.UInt8_input is UInt8: 300 is outside 0 to 255")):
+        spec = {"description": "x", "instances": {"f": {"fmu": ft3, "parameters": params}}, "connections": [],
+                "start_time": 0.0, "stop_time": 0.1, "step_size": 0.01, "algorithm": "jacobi"}
+        p = tmp_path / "ints.json"
+        p.write_text(json.dumps(spec))
+        r = cosim_cli("run", p, "-o", tmp_path / "i.mcap")
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and expected in r.stderr, r.stderr
+    spec = {"description": "x", "instances": {"a": {"fmu": ft3, "parameters": {"Int32_input": -1}},
+                                              "b": {"fmu": ft3}},
+            "connections": [{"from": "a.Int32_output", "to": "b.UInt8_input"}],
+            "start_time": 0.0, "stop_time": 0.1, "step_size": 0.01, "algorithm": "jacobi"}
+    p.write_text(json.dumps(spec))
+    r = cosim_cli("run", p, "-o", tmp_path / "c.mcap")
+    assert r.returncode == 3, r.stderr
+    assert "UInt8_input = -1 is outside the range of UInt8 (0 to 255)" in r.stderr, r.stderr
+
+
+def test_bracketed_signal_names_are_selected_exactly(tmp_path):
+    fmu = REFERENCE / "fmi3" / "StateSpace.fmu"
+    spec = {"description": "state space", "instances": {"s": {"fmu": str(fmu), "parameters": {"u": [1, 2, 3]}}},
+            "connections": [], "start_time": 0.0, "stop_time": 0.1, "step_size": 0.01, "algorithm": "jacobi",
+            "log": {"signals": ["s.y[2]"]}}
+    p = tmp_path / "ss.json"
+    p.write_text(json.dumps(spec))
+    out = tmp_path / "ss.mcap"
+    log = read(simulate(p, output=out).log_path)
+    assert [n for n in log.signals if n.startswith("s.")] == ["s.y[2]"]
+    r = cosim_cli("metrics", out, "--metrics", "rms:s.y[2]", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)[0]["value"] == pytest.approx(np.sqrt(np.mean(log["s.y[2]"] ** 2)), rel=1e-12)
+    assert cosim_cli("plot", out, "--signals", "s.y[2]", "-o", tmp_path / "p.png").returncode == 0
+    assert cosim_cli("compare", out, out).returncode == 0
+    params = json.loads(log.metadata["cosim"]["parameters"])["s"]
+    assert params["u[3]"] == 3  # the whole array given is in the log as its elements, with the start values
+
+
+def test_malformed_json_lists_in_set_are_one_line(tmp_path):
+    fmu = REFERENCE / "fmi3" / "StateSpace.fmu"
+    spec = {"description": "state space", "instances": {"s": {"fmu": str(fmu)}}, "connections": [],
+            "start_time": 0.0, "stop_time": 0.1, "step_size": 0.01, "algorithm": "jacobi"}
+    p = tmp_path / "ss.json"
+    p.write_text(json.dumps(spec))
+    r = cosim_cli("run", p, "--set", "s.u=[1, 2", "-o", tmp_path / "x.mcap")
+    assert r.returncode == 2 and "is not a JSON list" in r.stderr and len(r.stderr.strip().splitlines()) == 1

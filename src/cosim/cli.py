@@ -35,7 +35,7 @@ def _cmd_run(args) -> int:
         print(json.dumps({"log": str(result.log_path) if result.log_path else None, "steps": s.steps,
                           "wall_time_s": s.wall_time, "us_per_step": s.us_per_step,
                           "real_time_factor": s.real_time_factor, "torn_inputs": s.torn,
-                          "max_loop_residual": s.max_loop_residual}, indent=2))
+                          "max_loop_residual": s.max_loop_residual, "ended": s.ended or None}, indent=2))
     elif not args.quiet:
         print(summary(result))
     return 0

@@ -6,7 +6,6 @@ Every error names the file and the JSON path and says what was expected, e.g.
 from __future__ import annotations
 
 import copy
-import fnmatch
 import json
 import math
 import re
@@ -21,6 +20,7 @@ from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
 from cosim.files import read_text
 from cosim.fmi.model import FmuInfo
+from cosim.patterns import matches
 
 ALGORITHMS = ("auto", "jacobi", "gauss-seidel", "implicit")
 DEFAULT_ENERGY_WARNING = 0.02  # an element's net coupling energy / the energy that crossed its connections
@@ -92,7 +92,7 @@ class Orchestration:
         return out
 
     def logged(self, signal: str) -> bool:
-        return any(fnmatch.fnmatchcase(signal, p) for p in self.log_patterns)
+        return any(matches(signal, p) for p in self.log_patterns)
 
 
 def _schema() -> dict:
@@ -132,7 +132,7 @@ def _schema_message(err: jsonschema.ValidationError) -> str:
 def match_instances(pattern: str, instances) -> list[str]:
     """Instances named ``pattern``, or matching it when it is a glob (``rail*``, ``p?l``)."""
     if any(ch in pattern for ch in "*?["):
-        return [n for n in instances if fnmatch.fnmatchcase(n, pattern)]
+        return [n for n in instances if matches(n, pattern)]
     return [pattern] if pattern in instances else []
 
 
@@ -149,8 +149,9 @@ def parse_value(text: str):
     if text.strip().startswith("["):
         try:
             return json.loads(text)
-        except json.JSONDecodeError:
-            pass
+        except json.JSONDecodeError as e:
+            raise CosimError(f"--set: {text!r} is not a JSON list ({e.msg} at column {e.colno}); an array is "
+                             f"written [1, 2, 3] or [[1, 2], [3, 4]]") from None
     low = text.strip().lower()
     if low in ("true", "false"):
         return low == "true"
@@ -308,8 +309,28 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             ok = isinstance(value, _PY_TYPES[var.type]) and not (var.type != "Boolean" and isinstance(value, bool))
             if not ok:
                 raise CosimError(f"{prefix}: expected a {var.type} value, got {value!r}")
-            if var.type == "Real":
-                _check_range(prefix, f"{inst}.{pname}", var, float(value))
+            _check_value(prefix, f"{inst}.{pname}", var, value)
+
+
+# the values an FMI type holds that cosim carries exactly (integers through a float64: |n| <= 2^53)
+_INT_RANGE = {"Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
+              "UInt16": (0, 2 ** 16 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "UInt32": (0, 2 ** 32 - 1),
+              "Int64": (-2 ** 53, 2 ** 53), "UInt64": (0, 2 ** 53), "Integer": (-2 ** 31, 2 ** 31 - 1)}
+FLOAT32_MAX = 3.4028234663852886e38
+
+
+def _check_value(prefix: str, name: str, var, value) -> None:
+    """A value of the variable's type must also fit its FMI type (Int8, UInt16, Float32 …)."""
+    if var.type == "Real":
+        _check_range(prefix, name, var, float(value))
+        if var.fmi_type == "Float32" and abs(float(value)) > FLOAT32_MAX:
+            raise CosimError(f"{prefix}: {name} is a Float32; {value:g} is beyond its range (±3.4e38)")
+    elif var.type == "Integer":
+        lo, hi = _INT_RANGE.get(var.fmi_type, _INT_RANGE["Integer"])
+        if not lo <= value <= hi:
+            exact = " (cosim carries integers exactly up to 2^53)" if var.fmi_type in ("Int64", "UInt64") else ""
+            raise CosimError(f"{prefix}: {name} is {var.fmi_type or 'Integer'}: {value} is outside {lo} to {hi}"
+                             f"{exact}")
 
 
 def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
@@ -318,14 +339,36 @@ def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
     first = info.variables[elements[0]]
     if first.causality not in ("parameter", "input") or first.variability == "constant":
         raise CosimError(f"{prefix}: {inst}.{pname} is not a parameter ({first.causality})")
+    if first.type not in _PY_TYPES:
+        raise CosimError(f"{prefix}: {inst}.{pname} is a {first.fmi_type} array; cosim sets Real, Integer, "
+                         f"Boolean, Enumeration and String values only")
+    shape = info.shapes[pname]
     flat = flatten(value)
-    if len(flat) != len(elements):
-        raise CosimError(f"{prefix}: {inst}.{pname} has {len(elements)} elements, got {len(flat)} values")
+    if _shape(value) not in (shape, (len(elements),)):
+        dims = " x ".join(map(str, shape))
+        raise CosimError(f"{prefix}: {inst}.{pname} is {dims}: give nested lists of that shape (by row) or "
+                         f"{len(elements)} values in a flat list; got {_describe(value)}")
     for name, x in zip(elements, flat):
         if not isinstance(x, _PY_TYPES[first.type]) or (first.type != "Boolean" and isinstance(x, bool)):
             raise CosimError(f"{prefix}: expected {first.type} values for {inst}.{pname}, got {x!r} for {name}")
-        if first.type == "Real":
-            _check_range(prefix, f"{inst}.{name}", first, float(x))
+        _check_value(prefix, f"{inst}.{name}", first, x)
+
+
+def _shape(value) -> tuple | None:
+    """The dimensions of a regular nested list (None when ragged)."""
+    if not isinstance(value, list):
+        return ()
+    inner = {_shape(x) for x in value}
+    if len(inner) != 1 or None in inner:
+        return None if value else (0,)
+    return (len(value), *inner.pop())
+
+
+def _describe(value) -> str:
+    shape = _shape(value)
+    if shape is None:
+        return "ragged lists"
+    return f"{len(flatten(value))} values" if len(shape) <= 1 else " x ".join(map(str, shape))
 
 
 def flatten(value) -> list:

@@ -45,7 +45,7 @@ def effective_parameters(orch: _orch.Orchestration, instance: str) -> dict:
             "Boolean": lambda v: v if isinstance(v, bool) else str(v).lower() in ("true", "1")}
     out = {n: conv[v.type](v.start) for n, v in orch.fmus[instance].variables.items()
            if v.causality == "parameter" and v.start is not None and v.type in conv}
-    out.update(orch.parameters(instance))
+    out.update(orch.scalar_parameters(instance))
     return out
 
 
@@ -366,6 +366,8 @@ def summary(result: RunResult) -> str:
                      f"max loop residual {s.max_loop_residual:.3g} (see master.loop_residual; "
                      f"auto or the implicit master solve them)")
     lines += _energy_lines(s, o)
+    if s.ended:
+        lines.append(f"ended before the stop time: {s.ended} (FMI 3.0 terminateSimulation); the log ends there")
     if result.log_path:
         lines.append(f"log: {result.log_path}")
         data = read(result.log_path)

@@ -26,7 +26,7 @@ import numpy as np
 
 from cosim.coupling import acceleration
 from cosim.errors import CosimError, SimulationStopped
-from cosim.coupling.master import Master, RunStats, extrapolation_weights
+from cosim.coupling.master import Master, RunStats, _FmuEnded, extrapolation_weights
 
 
 class ImplicitMaster(Master):
@@ -211,7 +211,12 @@ class ImplicitMaster(Master):
             max_res = max(max_res, self._last_res)
             hist = [self._iface_values(), hist[0], hist[1]]
             self.accept_scale(hist[0])
-            self._point_done(n, t, log_idx, progress)
+            try:
+                self._point_done(n, t, log_idx, progress)
+            except _FmuEnded as e:
+                stats.iterations = iterations
+                stats.ended = f"{self.ended[0]} asked to end the simulation at t = {self.ended[1]:.6g} s"
+                return self._finish(stats, wall0, e.steps, e.t - t0, max_res)
         stats.iterations = iterations
         if h_last and n_steps % self.orch.decimation:
             self._log_point(t, log_idx)  # the stop time is always logged

@@ -59,6 +59,7 @@ class RunStats:
     energy: list = field(default_factory=list)  # per connection: coupling energy, crossed, ratio
     energy_warnings: list = field(default_factory=list)  # (element, t [s], ratio) as they were flagged
     loops_solved: bool = False  # inertance loops solved at every point (impedance coupling)
+    ended: str = ""  # why the run ended before the stop time as a finished run (an FMU asked to)
 
     @property
     def iterations_per_step(self) -> float:
@@ -139,6 +140,14 @@ class Step(NamedTuple):
     f_get: object
 
 
+class _FmuEnded(Exception):
+    """An FMU asked to end the simulation (FMI 3.0 terminateSimulation) at the point just logged."""
+
+    def __init__(self, steps: int, t: float):
+        super().__init__(steps, t)
+        self.steps, self.t = steps, t
+
+
 class StopFlag:
     """A request to stop between steps: ``name`` of the signal that asked (None: keep going)."""
 
@@ -156,6 +165,10 @@ class Master:
         self.order = orch.extrapolation
         self.t = orch.start_time
         self.stop = StopFlag()  # set by a signal handler: the run stops after the current step
+        self.ended: tuple[str, float] | None = None  # (instance, t) of an FMU's request to end the run
+        for fmu in instances.values():
+            if hasattr(fmu, "on_terminate"):
+                fmu.on_terminate = self._fmu_asks_to_end
         targets = [it.target for it in track_source.inputs] if track_source else []
         self.plan = _plan.build(orch, targets, logging)
         self.schedule, self.table = self.plan.schedule, self.plan.table
@@ -238,9 +251,20 @@ class Master:
         buf = self.buf
         return np.array([sum(buf[s] for s in srcs) for srcs in self.plan.tear_src], dtype=float)
 
+    def _fmu_asks_to_end(self, instance: str, t: float) -> None:
+        """The run ends after the current point (logged), as a finished run."""
+        if self.ended is None:
+            self.ended = (instance, t)
+        self.stop.name = "fmu"
+
     def _fmu_failed(self, comp, what: str):
+        """A failed FMI call stops the run, naming the instance; a doStep that the FMU discarded because
+        it terminated (FMI 2.0 fmi2Terminated) ends the run after this point instead."""
         for name, fmu in self.inst.items():
             if fmu.raw()[0].value == comp.value:
+                if what == "fmi2DoStep" and (t_end := fmu.terminated_at()) is not None:
+                    self._fmu_asks_to_end(name, t_end)
+                    return
                 raise SimulationStopped(f"{name}: {fmu.call_name(what)} failed at t = {self.t:.6g} s: "
                                         f"{fmu.last_message()}")
         raise SimulationStopped(f"{what} failed at t = {self.t:.6g} s")
@@ -301,6 +325,9 @@ class Master:
             if h_last:
                 max_res = max(max_res, self._last_step(t0, h, n_full, h_last, tr_at, tr_step, inputs, tears, imp,
                                                        log_idx))
+        except _FmuEnded as e:
+            stats.ended = f"{self.ended[0]} asked to end the simulation at t = {self.ended[1]:.6g} s"
+            return self._finish(stats, wall0, e.steps, e.t - t0, 0.0)
         except SimulationStopped as e:
             e.energy_warnings = list(self.monitor.flagged) if self.monitor is not None else []
             raise
@@ -423,6 +450,8 @@ class Master:
             self._check_finite(t)
         if self.stop.name is not None:  # SIGINT/SIGTERM: stop between steps, the log is finished
             self._log_point(t, log_idx)
+            if self.ended is not None:
+                raise _FmuEnded(n + 1, t)
             raise RunInterrupted(f"interrupted by {self.stop.name} at t = {t:.6g} s", self.stop.name)
         if (n + 1) % self.orch.decimation == 0:
             self._log_point(t, log_idx)

@@ -192,8 +192,9 @@ def _interface(orch, logging: bool = True) -> _Interface:
         for s in [c.target, *c.sources]:
             i, var = s.split(".", 1)
             if var not in real[i]:
-                raise CosimError(f"{orch.path}: {c.where}: {s!r} is a String variable; String "
-                                 f"variables can be parameters, not connected signals")
+                kind = orch.fmus[i].variables[var].fmi_type or orch.fmus[i].variables[var].type
+                raise CosimError(f"{orch.path}: {c.where}: {s!r} is a {kind} variable; {kind} "
+                                 f"variables cannot be connected (String: give it as a parameter)")
     conns = [c for c in orch.connections if _couples(orch, c)]
     # an output nothing reads and the log leaves out is never fetched from its FMU
     used = {s for c in conns for s in c.sources}

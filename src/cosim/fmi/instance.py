@@ -10,6 +10,7 @@ variables are parameters only.
 from __future__ import annotations
 
 import ctypes
+import math
 import re
 
 import numpy as np
@@ -133,6 +134,18 @@ class FmuInstance:
     def _unregister(self) -> None:
         if _LIVE.get(self.name) is self:
             del _LIVE[self.name]
+
+    def terminated_at(self) -> float | None:
+        """After a discarded fmi2DoStep: the FMU's last successful time if it has terminated, else None."""
+        try:
+            done, t = ctypes.c_int(), ctypes.c_double()
+            f_bool, f_real = self._slave.dll.fmi2GetBooleanStatus, self._slave.dll.fmi2GetRealStatus
+            f_bool.restype = f_real.restype = ctypes.c_int
+            if f_bool(self._comp, 3, ctypes.byref(done)) == 0 and done.value:  # fmi2Terminated
+                return t.value if f_real(self._comp, 2, ctypes.byref(t)) == 0 else math.nan  # LastSuccessfulTime
+        except Exception:  # noqa: BLE001 - an FMU without the status functions has not terminated
+            pass
+        return None
 
     @staticmethod
     def call_name(generic: str) -> str:

@@ -17,6 +17,7 @@ from cosim.errors import CosimError
 from cosim.fmi.extract import extracted
 from cosim.fmi.instance import FmuInstance, register_live
 from cosim.fmi.model import FmuInfo
+from cosim.orchestration import flatten
 
 _CTYPES = {"Float64": ctypes.c_double, "Float32": ctypes.c_float, "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8,
            "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16, "Int32": ctypes.c_int32, "UInt32": ctypes.c_uint32,
@@ -32,7 +33,9 @@ class Fmu3Instance(FmuInstance):
     def __init__(self, name: str, info: FmuInfo):
         super().__init__(name, info)
         self._arrays: dict[int, np.ndarray] = {}  # vr -> the array's values as last set (parameters)
+        self._stores: dict[int, tuple] = {}  # vr -> (ctypes array, numpy view): one per input array
         self._start = self._stop = 0.0
+        self.on_terminate = None  # called (instance, t) when the FMU asks to end the simulation
 
     # -- lifecycle -----------------------------------------------------------
     def instantiate(self) -> None:
@@ -80,10 +83,16 @@ class Fmu3Instance(FmuInstance):
         if self._slave is not None:
             try:
                 self._slave.terminate()
-                self._slave.fmi3FreeInstance(self._slave.component)
             except Exception:  # noqa: BLE001 - best effort at shutdown
                 pass
+            try:
+                self._slave.fmi3FreeInstance(self._slave.component)
+            except Exception:  # noqa: BLE001
+                pass
             self._slave = None
+
+    def terminated_at(self) -> float | None:
+        return None  # FMI 3.0 says so in fmi3DoStep's terminateSimulation (on_terminate)
 
     @staticmethod
     def call_name(generic: str) -> str:
@@ -96,7 +105,7 @@ class Fmu3Instance(FmuInstance):
         try:
             if name in info.arrays:
                 first = info.variables[info.arrays[name][0]]
-                flat = np.ravel(np.asarray(value, dtype=object))
+                flat = np.array(flatten(value), dtype=object)
                 if len(flat) != first.size:
                     raise CosimError(f"{self.name}.{name}: expected {first.size} values, got {len(flat)}")
                 self._set(first.fmi_type, first.vr, list(flat))
@@ -151,9 +160,9 @@ class Fmu3Instance(FmuInstance):
 
         def f_step(comp, t, h, no_prior):
             status = step(comp, t, h, bool(no_prior), *flags)
-            if status <= 1 and last[1].value:
-                self.messages.append(f"the FMU asked to terminate the simulation at t = {self._last.value:g} s")
-                return 3
+            if status <= 2 and last[1].value and self.on_terminate is not None:  # OK, Warning or Discard
+                self.on_terminate(self.name, self._last.value)
+                return 0
             return status
 
         return self._comp, f_set, f_get, f_step
@@ -173,75 +182,107 @@ class Fmu3Instance(FmuInstance):
         self._fn["fmi3FreeFMUState"](self._comp, ctypes.byref(state))
 
 
+FLOAT32_MAX = 3.4028234663852886e38
+# [low, high) of each integer type after rounding (exact as float64), Float32's finite range
+_RANGE = {"Int8": (-2.0 ** 7, 2.0 ** 7), "UInt8": (0.0, 2.0 ** 8), "Int16": (-2.0 ** 15, 2.0 ** 15),
+          "UInt16": (0.0, 2.0 ** 16), "Int32": (-2.0 ** 31, 2.0 ** 31), "UInt32": (0.0, 2.0 ** 32),
+          "Int64": (-2.0 ** 63, 2.0 ** 63), "UInt64": (0.0, 2.0 ** 64), "Enumeration": (-2.0 ** 63, 2.0 ** 63),
+          "Float32": (-FLOAT32_MAX, np.nextafter(FLOAT32_MAX, np.inf))}
+
+
 class Binding3:
-    """A batched get/set between an FMI 3.0 instance and a float64 buffer: per FMI type one call
-    over whole variables (arrays included); elements not in the binding keep their last value.
-    Whole Float64 variables on consecutive slots are passed as a pointer into the buffer (no copy);
-    the buffer must outlive the binding, as for :meth:`FmuInstance.bind`."""
+    """A batched get/set between an FMI 3.0 instance and a float64 buffer ``buffer[offset:…]``.
+
+    Scalars: one call per FMI type (whole Float64 scalars on consecutive slots handed over as a
+    pointer into the buffer, no copy).  Arrays: one call per array over the instance's one store of
+    its values, shared by every binding of the instance, so elements this binding does not own keep
+    what another binding or the orchestration set (FMI 3.0 sets an array only whole).  An integer
+    value outside its FMI type's range is refused (status 3, the FMU's last message says which)."""
 
     def __init__(self, fmu: Fmu3Instance, names: list[str], buffer: np.ndarray, offset: int):
+        self.fmu = fmu
         self.view = buffer[offset:offset + len(names)]
         self.comp = fmu._comp
-        groups: dict[str, dict[int, list]] = {}  # call type -> vr -> [(slot, element)]
+        scalars: dict[str, list] = {}  # call type -> [(slot, name)]
+        arrays: dict[int, list] = {}  # vr -> [(slot, element)]
         for slot, n in enumerate(names):
             v = fmu.info.variables[n]
             if v.type not in ("Real", "Integer", "Enumeration", "Boolean"):
                 raise CosimError(f"{fmu.name}.{n}: {v.fmi_type} variables cannot be connected")
-            groups.setdefault(_CALL[v.fmi_type], {}).setdefault(v.vr, [v.size, n]).append((slot, v.element or 0))
-        self.groups = []
-        for t, by_vr in groups.items():
-            vrs = list(by_vr)
-            sizes = [by_vr[r][0] for r in vrs]
-            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-            slots = np.array([s for r in vrs for s, _ in by_vr[r][2:]], dtype=int)
-            flat = np.array([starts[k] + e for k, r in enumerate(vrs) for _, e in by_vr[r][2:]], dtype=int)
-            total = int(sum(sizes))
-            # whole Float64 variables on consecutive slots: the FMU reads and writes the buffer itself
-            direct = t == "Float64" and len(slots) == total and np.array_equal(flat, np.arange(total)) and \
-                np.array_equal(slots, np.arange(slots[0], slots[0] + total))
-            if direct:
-                values = (ctypes.c_double * total).from_address(self.view.ctypes.data + 8 * int(slots[0]))
+            if v.element is None:
+                scalars.setdefault(_CALL[v.fmi_type], []).append((slot, n))
             else:
-                values = (_CTYPES[t] * total)()
-                self._prime(fmu, t, values, [by_vr[r][1] for r in vrs])
-            arr = np.ctypeslib.as_array(values) if t != "Boolean" else None
-            vr_arr = (ctypes.c_uint * len(vrs))(*vrs)
-            self.groups.append((t, slots, flat, vr_arr, ctypes.c_size_t(len(vrs)), values, arr,
-                                ctypes.c_size_t(total), fmu._fn[f"Set{t}"], fmu._fn[f"Get{t}"], direct))
+                arrays.setdefault(v.vr, [n]).append((slot, v.element))
+        self.groups = [self._scalar_group(t, members) for t, members in scalars.items()]
+        self.groups += [self._array_group(vr, owned[0], owned[1:]) for vr, owned in arrays.items()]
 
-    @staticmethod
-    def _prime(fmu: Fmu3Instance, t: str, values, names: list[str]) -> None:
-        """Start every whole array (one per value reference, ``names`` one of its variables each) from
-        its values as last set, else its start values: elements the binding does not own are sent as
-        they are."""
-        k = 0
-        for name in names:
-            v = fmu.info.variables[name]
-            elements = [name] if v.element is None else fmu.info.arrays[name[:name.rindex("[")]]
-            last = fmu._arrays.get(v.vr)
-            for j, e in enumerate(elements):
-                s = fmu.info.variables[e].start if last is None else last[j]
-                values[k] = (bool(s) if t == "Boolean" else s) if s is not None else 0
-                k += 1
+    def _scalar_group(self, t: str, members: list) -> tuple:
+        fmu = self.fmu
+        slots = np.array([s for s, _ in members], dtype=int)
+        names = [n for _, n in members]
+        vrs = (ctypes.c_uint * len(names))(*[fmu.info.variables[n].vr for n in names])
+        direct = t == "Float64" and np.array_equal(slots, np.arange(slots[0], slots[0] + len(slots)))
+        if direct:
+            values = (ctypes.c_double * len(names)).from_address(self.view.ctypes.data + 8 * int(slots[0]))
+        else:
+            values = (_CTYPES[t] * len(names))()
+            for k, n in enumerate(names):
+                start = fmu.info.variables[n].start
+                values[k] = (bool(start) if t == "Boolean" else start) if start is not None else 0
+        flat = np.arange(len(names))
+        return self._group(t, slots, flat, vrs, values, direct, names)
+
+    def _array_group(self, vr: int, name: str, owned: list) -> tuple:
+        fmu = self.fmu
+        v = fmu.info.variables[name]
+        t = _CALL[v.fmi_type]
+        if vr not in fmu._stores:
+            base = name[:name.rindex("[")]
+            values = (_CTYPES[t] * v.size)()
+            last = fmu._arrays.get(vr)
+            for k, e in enumerate(fmu.info.arrays[base]):
+                start = fmu.info.variables[e].start if last is None else last[k]
+                values[k] = (bool(start) if t == "Boolean" else start) if start is not None else 0
+            fmu._stores[vr] = values
+        values = fmu._stores[vr]
+        slots = np.array([s for s, _ in owned], dtype=int)
+        flat = np.array([e for _, e in owned], dtype=int)
+        return self._group(t, slots, flat, (ctypes.c_uint * 1)(vr), values, False, [name] * len(owned))
+
+    def _group(self, t, slots, flat, vrs, values, direct, names) -> tuple:
+        fmu = self.fmu
+        arr = np.ctypeslib.as_array(values) if t != "Boolean" else None
+        lo, hi = _RANGE.get(t, (-np.inf, np.inf))  # t is the call type (Enumeration calls Int64)
+        return (t, slots, flat, vrs, ctypes.c_size_t(len(vrs)), values, arr, ctypes.c_size_t(len(values)),
+                fmu._fn[f"Set{t}"], fmu._fn[f"Get{t}"], direct, names, lo, hi)
 
     def set(self) -> int:
         status = 0
-        for t, slots, flat, vrs, nvr, values, arr, total, f_set, _, direct in self.groups:
-            if direct:
-                status = max(status, f_set(self.comp, vrs, nvr, values, total))
-                continue
-            v = self.view[slots]
-            if t == "Boolean":
-                for k, x in zip(flat, v):
-                    values[k] = bool(x != 0.0)
-            else:
-                arr[flat] = v if t.startswith("Float") else np.rint(v)
+        for t, slots, flat, vrs, nvr, values, arr, total, f_set, _, direct, names, lo, hi in self.groups:
+            if not direct:
+                v = self.view[slots]
+                if t == "Boolean":
+                    for k, x in zip(flat, v):
+                        values[k] = bool(x != 0.0)
+                elif t == "Float64":
+                    arr[flat] = v
+                else:
+                    r = v if t == "Float32" else np.rint(v)
+                    if not (np.all(r >= lo) and np.all(r < hi)):
+                        return self._out_of_range(t, v, names, lo, hi)
+                    arr[flat] = r
             status = max(status, f_set(self.comp, vrs, nvr, values, total))
         return status
 
+    def _out_of_range(self, t: str, v, names, lo, hi) -> int:
+        k = int(np.argmax((v < lo) | (v > hi) | np.isnan(v)))
+        self.fmu.messages.append(f"{names[k]} = {v[k]:.17g} is outside the range of {t} "
+                                 f"({lo:.17g} to {hi if t == 'Float32' else hi - 1:.17g})")
+        return 3
+
     def get(self) -> int:
         status = 0
-        for t, slots, flat, vrs, nvr, values, arr, total, _, f_get, direct in self.groups:
+        for t, slots, flat, vrs, nvr, values, arr, total, _, f_get, direct, *_ in self.groups:
             status = max(status, f_get(self.comp, vrs, nvr, values, total))
             if direct:
                 continue

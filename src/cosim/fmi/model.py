@@ -88,6 +88,7 @@ class FmuInfo:
     model_description_xml: bytes = field(repr=False, default=b"")
     fmi_version: str = "2.0"
     arrays: dict[str, list[str]] = field(default_factory=dict)  # FMI 3.0 array name -> its element names
+    shapes: dict[str, tuple] = field(default_factory=dict)  # FMI 3.0 array name -> its dimensions
 
     @classmethod
     def read(cls, path: Path) -> "FmuInfo":
@@ -106,7 +107,7 @@ class FmuInfo:
             raise CosimError(f"{path}: this FMI {md.fmiVersion} FMU has no co-simulation interface "
                              f"({' and '.join(kinds) or 'none'} only); cosim runs co-simulation FMUs")
         three = md.fmiVersion == "3.0"
-        variables, arrays = (_variables3(path, md) if three else (_variables2(md), {}))
+        variables, arrays, shapes = (_variables3(path, md) if three else (_variables2(md), {}, {}))
         inputs = [n for n, v in variables.items() if v.causality == "input"]
         by_name = {n: [n] for n in variables} | arrays
         for u in md.outputs:
@@ -124,7 +125,7 @@ class FmuInfo:
             _check_binary(path, z.namelist(), md.fmiVersion, cs.modelIdentifier)
         return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
                    bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate),
-                   bool(cs.canHandleVariableCommunicationStepSize), xml, md.fmiVersion, arrays)
+                   bool(cs.canHandleVariableCommunicationStepSize), xml, md.fmiVersion, arrays, shapes)
 
     def names(self, causality: str) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == causality]
@@ -138,10 +139,12 @@ def _variables2(md) -> dict[str, Variable]:
             for v in md.modelVariables}
 
 
-def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str]]]:
-    """FMI 3.0 variables in cosim's types, arrays expanded to their elements; clocks refused."""
+def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str]], dict[str, tuple]]:
+    """FMI 3.0 variables in cosim's types, arrays expanded to their elements (names, shapes);
+    clocks refused."""
     variables: dict[str, Variable] = {}
     arrays: dict[str, list[str]] = {}
+    shapes: dict[str, tuple] = {}
     for v in md.modelVariables:
         if v.causality == "independent":
             continue
@@ -151,27 +154,32 @@ def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str
         kind = FMI3_TYPES.get(v.type, v.type)
         shape = tuple(v.shape or ())
         names = [v.name + e for e in _elements(shape)] if shape else [v.name]
-        starts = _starts(v.start, kind, len(names))
+        starts = _starts(path, v.name, v.start, kind, len(names))
         for k, n in enumerate(names):
             variables[n] = Variable(n, v.valueReference, kind, v.causality, v.variability, starts[k],
                                     getattr(v, "unit", None), v.description,
                                     min=_number(getattr(v, "min", None)), max=_number(getattr(v, "max", None)),
                                     fmi_type=v.type, element=k if shape else None, size=len(names))
         if shape:
-            arrays[v.name] = names
-    return variables, arrays
+            arrays[v.name], shapes[v.name] = names, shape
+    return variables, arrays, shapes
 
 
-def _starts(start, kind: str, n: int) -> list:
+def _starts(path: Path, name: str, start, kind: str, n: int) -> list:
     """An FMI 3.0 start attribute (one value, or an array's values separated by spaces) per element."""
     if start is None:
         return [None] * n
     if kind == "String" or not isinstance(start, str):
         return [start] * n
     parts = start.split()
+    if len(parts) == 1 and n > 1:
+        parts = parts * n  # one start value for every element
     if len(parts) != n:
-        parts = (parts or [start]) * n if len(parts) <= 1 else parts[:n] + [parts[-1]] * (n - len(parts))
-    return [_typed(kind, p) for p in parts]
+        raise CosimError(f"{path}: {name} has {n} elements but {len(parts)} start values in its model description")
+    try:
+        return [_typed(kind, p) for p in parts]
+    except ValueError:
+        raise CosimError(f"{path}: {name}: start value {start!r} is not a {kind} value") from None
 
 
 def _check_binary(path: Path, members: list[str], version: str, identifier: str) -> None:

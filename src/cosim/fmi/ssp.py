@@ -135,6 +135,9 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
             var = info.variables[pname]
             if _same(value, var.start, var.type):
                 continue
+            if var.type == "Integer" and not -2 ** 31 <= value < 2 ** 31:
+                raise CosimError(f"{orch.path}: instances.{inst}.parameters.{pname}: {value} does not fit SSP 1.0's "
+                                 f"32-bit Integer; this system cannot be exported with it")
             params.append((f"{inst}.{pname}", var.type, value))
             if var.causality == "parameter":
                 used[inst].setdefault(pname, "parameter")

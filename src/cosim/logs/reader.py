@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.logs.writer import TOPIC
+from cosim.patterns import matches
 
 
 class IncompleteLogWarning(UserWarning):
@@ -71,11 +72,10 @@ class LogData:
 
 
 def _select(names: list[str], signals) -> list[str]:
-    import fnmatch
-
+    
     if signals is None:
         return list(names)
-    return [s for s in names if any(fnmatch.fnmatchcase(s, p) for p in signals)]
+    return [s for s in names if any(matches(s, p) for p in signals)]
 
 
 def _row_dtype(names: list[str], keep: list[str]) -> np.dtype:

@@ -8,13 +8,13 @@ orchestration.  The layout uses Foxglove's current keys (``foxglovePanelTitle``)
 """
 from __future__ import annotations
 
-import fnmatch
 import json
 import string
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import CosimError
+from cosim.patterns import matches
 
 UNITS = {"x": "m", "v": "m/s", "a": "m/s²", "F": "N", "load": "N", "force": "N", "deflection": "m", "U": "N"}
 
@@ -26,7 +26,7 @@ class PlotSpec:
 
 
 def _match(names: list[str], *patterns: str) -> list[str]:
-    return [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+    return [n for n in names if any(matches(n, p) for p in patterns)]
 
 
 def _instance_plots(inst: str, kind: str, names: list[str]) -> list[PlotSpec]:

@@ -2,7 +2,6 @@
 responses, with units from the logs' modelDescriptions, one line per run and a legend."""
 from __future__ import annotations
 
-import fnmatch
 import io
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import numpy as np
 from cosim.review import analysis, metrics
 from cosim.errors import CosimError
 from cosim.logs import read, units
+from cosim.patterns import matches
 
 KINDS = ("time", "psd", "frf")
 F_LOWEST = 0.5  # [Hz] the lowest mode a PSD must resolve by default (a car body's bounce is about 1 Hz)
@@ -44,7 +44,7 @@ def load_runs(paths, patterns=None, t_range=None):
 def _names(runs, patterns) -> list[str]:
     names = [n for n in runs[0][1].signals if all(n in d.signals for _, d, _ in runs[1:])]
     if patterns:  # keep the order the user gave
-        names = [n for p in patterns for n in names if fnmatch.fnmatchcase(n, p)]
+        names = [n for p in patterns for n in names if matches(n, p)]
         names = list(dict.fromkeys(names))
     if not names:
         raise CosimError(f"no signal matches {' '.join(patterns or ['*'])} in every log")

@@ -4,7 +4,6 @@ no external resource)."""
 from __future__ import annotations
 
 import base64
-import fnmatch
 import html
 import json
 from pathlib import Path
@@ -12,6 +11,7 @@ from pathlib import Path
 from cosim.review import logmetrics, plot
 from cosim.logs import stream
 from cosim.review.tables import compare
+from cosim.patterns import matches
 
 # signals plotted when present (quarter car, one-wheel train); others with --signals
 DEFAULT_PLOTS = ["body.top.z.a", "body.top.z.x", "strut.deflection", "strut.force", "tyre.load"]
@@ -65,7 +65,7 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
     ``metric_specs``: see :mod:`cosim.review.logmetrics` (default: the metrics that apply)."""
     heads = [stream(p).keep for p in paths]  # names only: no message is read yet
     common = [n for n in heads[0] if all(n in h for h in heads[1:])]
-    shown = ([n for p in signals for n in common if fnmatch.fnmatchcase(n, p)] if signals
+    shown = ([n for p in signals for n in common if matches(n, p)] if signals
              else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
     shown = list(dict.fromkeys(shown))
     runs = plot.load_runs(paths, shown + logmetrics.needed_signals(metric_specs))

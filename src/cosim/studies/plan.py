@@ -117,7 +117,8 @@ def check_key(key: str, base: _orch.Orchestration, where: str) -> None:
     for inst in names:  # a glob (rail*.lambda) must name a parameter of every instance it matches
         info = base.fmus[inst]
         params = [n for n, v in info.variables.items() if v.causality == "parameter" and v.variability != "constant"]
-        if param not in params:
+        settable = params + [n for n, v in info.variables.items() if v.causality == "input"] + list(info.arrays)
+        if param not in settable:  # as in a run: an input or a whole FMI 3.0 array may be given too
             raise CosimError(f"{where}: {key!r}: {inst!r} has no parameter {param!r}; its parameters are "
                              f"{', '.join(params)}")
 
