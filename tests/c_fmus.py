@@ -67,14 +67,21 @@ def build(kind: str, dest: Path, rollback: bool = True, variable_step: bool | No
     if variable_step is None:
         variable_step = kind != "lag"
     identifier = f"c_{kind}" + ("" if rollback else "_norollback")
+    return compile_fmu(SRC, kind.upper(), identifier, _model_description(kind, identifier, rollback, variable_step),
+                       "linux64", dest)
+
+
+def compile_fmu(src: Path, model: str, identifier: str, xml: str, platform: str, dest: Path) -> Path:
+    """gcc ``src`` with -DMODEL_<model> against fmpy's headers into ``dest/<identifier>.fmu``
+    (modelDescription.xml, binaries/<platform>/<identifier>.so, the source)."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     so = dest / f"{identifier}.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-DMODEL_{kind.upper()}",
-                    f"-I{HEADERS}", str(SRC), "-o", str(so), "-lm"], check=True, capture_output=True, text=True)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-DMODEL_{model}",
+                    f"-I{HEADERS}", str(src), "-o", str(so), "-lm"], check=True, capture_output=True, text=True)
     fmu = dest / f"{identifier}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", _model_description(kind, identifier, rollback, variable_step))
-        z.write(so, f"binaries/linux64/{identifier}.so")
-        z.write(SRC, "sources/elements.c")
+        z.writestr("modelDescription.xml", xml)
+        z.write(so, f"binaries/{platform}/{identifier}.so")
+        z.write(src, f"sources/{src.name}")
     return fmu

@@ -10,14 +10,11 @@ y[2] = gain·A[2,3]·u[3], s = flag ? n : −n, count (doStep count), big = 10¹
 """
 from __future__ import annotations
 
-import subprocess
-import zipfile
 from pathlib import Path
 
-import fmpy
+from c_fmus import compile_fmu
 
 SRC = Path(__file__).parent / "c_fmu" / "elements3.c"
-HEADERS = Path(fmpy.__file__).parent / "c-code"
 
 _TIME = '<Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s"/>'
 _VARS = {
@@ -101,14 +98,5 @@ def build(name: str, dest: Path) -> Path:
     """Compile ``name`` (a key of MODEL) and package it as ``dest/c3_<name>.fmu``."""
     kind = name.removesuffix("_nostate")
     identifier = f"c3_{name}"
-    dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    so = dest / f"{identifier}.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-DMODEL_{MODEL[name]}",
-                    f"-I{HEADERS}", str(SRC), "-o", str(so), "-lm"], check=True, capture_output=True, text=True)
-    fmu = dest / f"{identifier}.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", _model_description(kind, identifier, name == kind))
-        z.write(so, f"binaries/x86_64-linux/{identifier}.so")
-        z.write(SRC, "sources/elements3.c")
-    return fmu
+    return compile_fmu(SRC, MODEL[name], identifier, _model_description(kind, identifier, name == kind),
+                       "x86_64-linux", dest)

@@ -210,18 +210,21 @@ class FmuInstance:
         return self._comp, f_set, f_get, self._fn["fmi2DoStep"]
 
     # -- state -----------------------------------------------------------------
+    STATE_CALLS = ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")  # FMI 3.0: ...FMUState
+
     def get_state(self) -> ctypes.c_void_p:
-        state = ctypes.c_void_p()
-        if self._fn["fmi2GetFMUstate"](self._comp, ctypes.byref(state)) > 1:
-            raise CosimError(f"{self.name}: fmi2GetFMUstate failed: {self.last_message()}")
+        state, name = ctypes.c_void_p(), self.STATE_CALLS[0]
+        if self._fn[name](self._comp, ctypes.byref(state)) > 1:
+            raise CosimError(f"{self.name}: {name} failed: {self.last_message()}")
         return state
 
     def set_state(self, state: ctypes.c_void_p) -> None:
-        if self._fn["fmi2SetFMUstate"](self._comp, state) > 1:
-            raise CosimError(f"{self.name}: fmi2SetFMUstate failed: {self.last_message()}")
+        name = self.STATE_CALLS[1]
+        if self._fn[name](self._comp, state) > 1:
+            raise CosimError(f"{self.name}: {name} failed: {self.last_message()}")
 
     def free_state(self, state: ctypes.c_void_p) -> None:
-        self._fn["fmi2FreeFMUstate"](self._comp, ctypes.byref(state))
+        self._fn[self.STATE_CALLS[2]](self._comp, ctypes.byref(state))
 
 
 class MixedBinding:

@@ -17,7 +17,7 @@ from cosim.errors import CosimError
 from cosim.fmi.extract import extracted
 from cosim.fmi.instance import FmuInstance, register_live
 from cosim.fmi.model import FmuInfo
-from cosim.orchestration import flatten
+from cosim.orchestration import FLOAT32_MAX, flatten
 
 _CTYPES = {"Float64": ctypes.c_double, "Float32": ctypes.c_float, "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8,
            "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16, "Int32": ctypes.c_int32, "UInt32": ctypes.c_uint32,
@@ -29,6 +29,8 @@ _PY = {"Float64": float, "Float32": float, "Boolean": bool, "String": str}
 
 class Fmu3Instance(FmuInstance):
     """A live instance of an FMI 3.0 co-simulation FMU."""
+
+    STATE_CALLS = ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState")
 
     def __init__(self, name: str, info: FmuInfo):
         super().__init__(name, info)
@@ -167,22 +169,7 @@ class Fmu3Instance(FmuInstance):
 
         return self._comp, f_set, f_get, f_step
 
-    # -- state -----------------------------------------------------------------
-    def get_state(self) -> ctypes.c_void_p:
-        state = ctypes.c_void_p()
-        if self._fn["fmi3GetFMUState"](self._comp, ctypes.byref(state)) > 1:
-            raise CosimError(f"{self.name}: fmi3GetFMUState failed: {self.last_message()}")
-        return state
 
-    def set_state(self, state: ctypes.c_void_p) -> None:
-        if self._fn["fmi3SetFMUState"](self._comp, state) > 1:
-            raise CosimError(f"{self.name}: fmi3SetFMUState failed: {self.last_message()}")
-
-    def free_state(self, state: ctypes.c_void_p) -> None:
-        self._fn["fmi3FreeFMUState"](self._comp, ctypes.byref(state))
-
-
-FLOAT32_MAX = 3.4028234663852886e38
 # [low, high) of each integer type after rounding (exact as float64), Float32's finite range
 _RANGE = {"Int8": (-2.0 ** 7, 2.0 ** 7), "UInt8": (0.0, 2.0 ** 8), "Int16": (-2.0 ** 15, 2.0 ** 15),
           "UInt16": (0.0, 2.0 ** 16), "Int32": (-2.0 ** 31, 2.0 ** 31), "UInt32": (0.0, 2.0 ** 32),
