@@ -206,7 +206,13 @@ def test_implicit_master_refuses_an_fmi3_fmu_without_state_save(tmp_path, c3):
     assert r.returncode == 2
     line = r.stderr.strip()
     assert len(line.splitlines()) == 1 and "instances.m" in line and "canGetAndSetFMUState is false" in line
+    # the explicit masters need no state save: the same on each step as fmpy
     assert cosim_cli("run", p, "--algorithm", "jacobi", "-o", tmp_path / "j.mcap").returncode == 0
+    ref = fmpy.simulate_fmu(str(c3["lag_nostate"]), stop_time=0.1, step_size=H, output_interval=H,
+                            start_values={"u": 1.0})
+    log = read(tmp_path / "j.mcap")
+    same(log["m.x"], ref["x"])
+    assert log["m.x"][-1] == pytest.approx(1.0 - np.exp(-0.1), rel=1e-12)
 
 
 def rewritten(src, dest, edit):
