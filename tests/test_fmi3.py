@@ -370,6 +370,8 @@ def test_an_fmu_without_a_binary_for_this_machine_is_one_line(tmp_path, c3):
         r = cosim_cli("run", p, "-o", tmp_path / "x.mcap")
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert f"no binaries/{folder}/" in r.stderr and "Traceback" not in r.stderr
+        # packaging needs no binary for this machine (an SSP for a user on another platform)
+        assert cosim_cli("export-ssp", p, "-o", tmp_path / f"{dest.stem}.ssp").returncode == 0
 
 
 def test_array_parameters_from_the_command_line(tmp_path):
@@ -403,7 +405,11 @@ def test_the_reference_stair_ends_the_run_when_it_asks_to(tmp_path):
     assert "m asked to end the simulation at t = 9 s" in r.stdout
     log = read(out)
     assert log.time[-1] == pytest.approx(9.0) and log["m.counter"][-1] == 10
-    assert log.metadata.get("cosim", {}).get("complete", "true") != "false"
+    assert log.complete and log.status.reason == "ended early: m asked to end the simulation at t = 9 s"
+    # a stop time between communication points: the FMU's time and the log's last point both said
+    r = cosim_cli("run", p, "--stop-time", "9.1", "--step-size", "0.4", "--algorithm", "jacobi", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "at t = 9 s; the log ends at the communication point t = 9.1 s" in r.stdout, r.stdout
 
 
 def test_array_elements_driven_from_several_places_keep_their_values(tmp_path):
@@ -472,6 +478,19 @@ def test_bracketed_signal_names_are_selected_exactly(tmp_path):
     assert cosim_cli("compare", out, out).returncode == 0
     params = json.loads(log.metadata["cosim"]["parameters"])["s"]
     assert params["u[3]"] == 3  # the whole array given is in the log as its elements, with the start values
+
+
+def test_set_reads_json_only_for_arrays(tmp_path):
+    """A String value that starts with '[' stays a string; only an array parameter reads a JSON list."""
+    ft = REFERENCE / "fmi3" / "Feedthrough.fmu"
+    spec = {"description": "x", "instances": {"f": {"fmu": str(ft)}}, "connections": [],
+            "start_time": 0.0, "stop_time": 0.02, "step_size": 0.01, "algorithm": "jacobi"}
+    p = tmp_path / "ft.json"
+    p.write_text(json.dumps(spec))
+    out = tmp_path / "ft.mcap"
+    r = cosim_cli("run", p, "--set", "f.String_input=[tag] hello", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(read(out).metadata["cosim"]["parameters"])["f"]["String_input"] == "[tag] hello"
 
 
 def test_malformed_json_lists_in_set_are_one_line(tmp_path):

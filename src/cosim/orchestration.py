@@ -145,13 +145,8 @@ def set_parameter(raw: dict, pattern: str, param: str, value) -> list[str]:
 
 
 def parse_value(text: str):
-    """Value of a ``--set`` override: number, true/false, a JSON list (an FMI 3.0 array), or string."""
-    if text.strip().startswith("["):
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as e:
-            raise CosimError(f"--set: {text!r} is not a JSON list ({e.msg} at column {e.colno}); an array is "
-                             f"written [1, 2, 3] or [[1, 2], [3, 4]]") from None
+    """Value of a ``--set`` override: number, true/false, or string (an FMI 3.0 array's JSON list is
+    read once the variable is known to be an array: :func:`_json_list`)."""
     low = text.strip().lower()
     if low in ("true", "false"):
         return low == "true"
@@ -293,6 +288,8 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             from_cli = any(s.split("=", 1)[0] == f"{inst}.{pname}" for s in sets)
             prefix = f"--set {inst}.{pname}" if from_cli else f"{orch.path}: {where}"
             if pname in info.arrays:
+                if from_cli and isinstance(value, str):
+                    value = spec["parameters"][pname] = _json_list(prefix, value)
                 _check_array(prefix, inst, pname, info, value)
                 continue
             var = info.variables.get(pname)
@@ -352,6 +349,18 @@ def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
         if not isinstance(x, _PY_TYPES[first.type]) or (first.type != "Boolean" and isinstance(x, bool)):
             raise CosimError(f"{prefix}: expected {first.type} values for {inst}.{pname}, got {x!r} for {name}")
         _check_value(prefix, f"{inst}.{name}", first, x)
+
+
+def _json_list(prefix: str, text: str) -> list:
+    """An array given on the command line: a JSON list."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise CosimError(f"{prefix}: {text!r} is not a JSON list ({e.msg} at column {e.colno}); an array is "
+                         f"written [1, 2, 3] or [[1, 2], [3, 4]]") from None
+    if not isinstance(value, list):
+        raise CosimError(f"{prefix}: an array is given as a JSON list, [1, 2, 3] or [[1, 2], [3, 4]]; got {text!r}")
+    return value
 
 
 def _shape(value) -> tuple | None:

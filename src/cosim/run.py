@@ -147,7 +147,9 @@ class _StopOnSignals:
     def _handler(self, signum, frame):
         import signal
 
-        if self.flag.name is not None:
+        from cosim.coupling.master import ENDED_BY_FMU
+
+        if self.flag.name is not None and self.flag.name != ENDED_BY_FMU:
             raise KeyboardInterrupt
         self.flag.name = signal.Signals(signum).name
 
@@ -322,7 +324,7 @@ def _run(master: Master, logger: McapLog | None, progress=None) -> RunStats:
         logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
                                     "max_loop_residual": stats.max_loop_residual,
                                     "coupling_energy": json.dumps(stats.energy[:20])})
-        logger.close()
+        logger.close(reason=f"ended early: {stats.ended}" if stats.ended else "finished")
     return stats
 
 
@@ -367,7 +369,7 @@ def summary(result: RunResult) -> str:
                      f"auto or the implicit master solve them)")
     lines += _energy_lines(s, o)
     if s.ended:
-        lines.append(f"ended before the stop time: {s.ended} (FMI 3.0 terminateSimulation); the log ends there")
+        lines.append(f"ended early: {s.ended}")
     if result.log_path:
         lines.append(f"log: {result.log_path}")
         data = read(result.log_path)

@@ -215,7 +215,7 @@ class ImplicitMaster(Master):
                 self._point_done(n, t, log_idx, progress)
             except _FmuEnded as e:
                 stats.iterations = iterations
-                stats.ended = f"{self.ended[0]} asked to end the simulation at t = {self.ended[1]:.6g} s"
+                stats.ended = self.ended_text(e.t)
                 return self._finish(stats, wall0, e.steps, e.t - t0, max_res)
         stats.iterations = iterations
         if h_last and n_steps % self.orch.decimation:

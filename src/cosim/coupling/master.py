@@ -140,6 +140,9 @@ class Step(NamedTuple):
     f_get: object
 
 
+ENDED_BY_FMU = "fmu"  # StopFlag.name when an FMU asked to end the simulation
+
+
 class _FmuEnded(Exception):
     """An FMU asked to end the simulation (FMI 3.0 terminateSimulation) at the point just logged."""
 
@@ -251,11 +254,19 @@ class Master:
         buf = self.buf
         return np.array([sum(buf[s] for s in srcs) for srcs in self.plan.tear_src], dtype=float)
 
+    def ended_text(self, t_log: float) -> str:
+        """Who ended the run and when (the log's last point is the communication point after it)."""
+        name, t = self.ended
+        at = "" if abs(t - t_log) <= 1e-9 * max(1.0, abs(t_log)) else \
+            f"; the log ends at the communication point t = {t_log:.6g} s"
+        return f"{name} asked to end the simulation at t = {t:.6g} s{at}"
+
     def _fmu_asks_to_end(self, instance: str, t: float) -> None:
         """The run ends after the current point (logged), as a finished run."""
         if self.ended is None:
             self.ended = (instance, t)
-        self.stop.name = "fmu"
+        if self.stop.name is None:  # a signal that came first keeps its say
+            self.stop.name = ENDED_BY_FMU
 
     def _fmu_failed(self, comp, what: str):
         """A failed FMI call stops the run, naming the instance; a doStep that the FMU discarded because
@@ -326,7 +337,7 @@ class Master:
                 max_res = max(max_res, self._last_step(t0, h, n_full, h_last, tr_at, tr_step, inputs, tears, imp,
                                                        log_idx))
         except _FmuEnded as e:
-            stats.ended = f"{self.ended[0]} asked to end the simulation at t = {self.ended[1]:.6g} s"
+            stats.ended = self.ended_text(e.t)
             return self._finish(stats, wall0, e.steps, e.t - t0, 0.0)
         except SimulationStopped as e:
             e.energy_warnings = list(self.monitor.flagged) if self.monitor is not None else []
@@ -450,7 +461,7 @@ class Master:
             self._check_finite(t)
         if self.stop.name is not None:  # SIGINT/SIGTERM: stop between steps, the log is finished
             self._log_point(t, log_idx)
-            if self.ended is not None:
+            if self.stop.name == ENDED_BY_FMU:
                 raise _FmuEnded(n + 1, t)
             raise RunInterrupted(f"interrupted by {self.stop.name} at t = {t:.6g} s", self.stop.name)
         if (n + 1) % self.orch.decimation == 0:

@@ -51,6 +51,7 @@ class FmuInstance:
     # -- lifecycle -----------------------------------------------------------
     def instantiate(self) -> None:
         info = self.info
+        info.check_binary()
         self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(extracted(info.path)),
                                 modelIdentifier=info.identifier, instanceName=self.name)
         self._callbacks = fmi2CallbackFunctions()

@@ -35,13 +35,14 @@ class Fmu3Instance(FmuInstance):
     def __init__(self, name: str, info: FmuInfo):
         super().__init__(name, info)
         self._arrays: dict[int, np.ndarray] = {}  # vr -> the array's values as last set (parameters)
-        self._stores: dict[int, tuple] = {}  # vr -> (ctypes array, numpy view): one per input array
+        self._stores: dict[int, object] = {}  # vr -> the ctypes array of that array's values (inputs)
         self._start = self._stop = 0.0
         self.on_terminate = None  # called (instance, t) when the FMU asks to end the simulation
 
     # -- lifecycle -----------------------------------------------------------
     def instantiate(self) -> None:
         info = self.info
+        info.check_binary()
         self._slave = FMU3Slave(guid=info.guid, unzipDirectory=str(extracted(info.path)),
                                 modelIdentifier=info.identifier, instanceName=self.name)
         register_live(self)
@@ -199,7 +200,7 @@ class Binding3:
             if v.element is None:
                 scalars.setdefault(_CALL[v.fmi_type], []).append((slot, n))
             else:
-                arrays.setdefault(v.vr, [n]).append((slot, v.element))
+                arrays.setdefault(v.vr, [n]).append((slot, v.element, n))
         self.groups = [self._scalar_group(t, members) for t, members in scalars.items()]
         self.groups += [self._array_group(vr, owned[0], owned[1:]) for vr, owned in arrays.items()]
 
@@ -232,9 +233,9 @@ class Binding3:
                 values[k] = (bool(start) if t == "Boolean" else start) if start is not None else 0
             fmu._stores[vr] = values
         values = fmu._stores[vr]
-        slots = np.array([s for s, _ in owned], dtype=int)
-        flat = np.array([e for _, e in owned], dtype=int)
-        return self._group(t, slots, flat, (ctypes.c_uint * 1)(vr), values, False, [name] * len(owned))
+        slots = np.array([s for s, _, _ in owned], dtype=int)
+        flat = np.array([e for _, e, _ in owned], dtype=int)
+        return self._group(t, slots, flat, (ctypes.c_uint * 1)(vr), values, False, [n for _, _, n in owned])
 
     def _group(self, t, slots, flat, vrs, values, direct, names) -> tuple:
         fmu = self.fmu
@@ -262,7 +263,8 @@ class Binding3:
         return status
 
     def _out_of_range(self, t: str, v, names, lo, hi) -> int:
-        k = int(np.argmax((v < lo) | (v > hi) | np.isnan(v)))
+        r = v if t == "Float32" else np.rint(v)
+        k = int(np.argmax(~((r >= lo) & (r < hi))))
         self.fmu.messages.append(f"{names[k]} = {v[k]:.17g} is outside the range of {t} "
                                  f"({lo:.17g} to {hi if t == 'Float32' else hi - 1:.17g})")
         return 3

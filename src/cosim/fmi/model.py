@@ -122,10 +122,15 @@ class FmuInfo:
         cs = md.coSimulation
         with zipfile.ZipFile(path) as z:
             xml = z.read("modelDescription.xml")
-            _check_binary(path, z.namelist(), md.fmiVersion, cs.modelIdentifier)
         return cls(path, md.guid, md.modelName, cs.modelIdentifier, variables,
                    bool(cs.canGetAndSetFMUstate), bool(cs.canSerializeFMUstate),
                    bool(cs.canHandleVariableCommunicationStepSize), xml, md.fmiVersion, arrays, shapes)
+
+    def check_binary(self) -> None:
+        """The FMU must carry a shared library for this machine to run here (cosim does not compile
+        source FMUs); checked when it is instantiated, so an SSP or layout can still be made."""
+        with zipfile.ZipFile(self.path) as z:
+            _check_binary(self.path, z.namelist(), self.fmi_version, self.identifier)
 
     def names(self, causality: str) -> list[str]:
         return [n for n, v in self.variables.items() if v.causality == causality]

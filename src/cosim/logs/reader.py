@@ -72,7 +72,6 @@ class LogData:
 
 
 def _select(names: list[str], signals) -> list[str]:
-    
     if signals is None:
         return list(names)
     return [s for s in names if any(matches(s, p) for p in signals)]
