@@ -19,7 +19,7 @@ from cosim.coupling.impedance import is_impedance
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
 from cosim.files import read_text
-from cosim.fmi.model import FmuInfo
+from cosim.fmi.model import EXACT, FLOAT32_MAX, INT_RANGE, FmuInfo
 from cosim.patterns import matches
 
 ALGORITHMS = ("auto", "jacobi", "gauss-seidel", "implicit")
@@ -309,13 +309,6 @@ def _check_parameters(orch: Orchestration, sets) -> None:
             _check_value(prefix, f"{inst}.{pname}", var, value)
 
 
-# the values an FMI type holds that cosim carries exactly (integers through a float64: |n| <= 2^53)
-_INT_RANGE = {"Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
-              "UInt16": (0, 2 ** 16 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "UInt32": (0, 2 ** 32 - 1),
-              "Int64": (-2 ** 53, 2 ** 53), "UInt64": (0, 2 ** 53), "Integer": (-2 ** 31, 2 ** 31 - 1)}
-FLOAT32_MAX = 3.4028234663852886e38
-
-
 def _check_value(prefix: str, name: str, var, value) -> None:
     """A value of the variable's type must also fit its FMI type (Int8, UInt16, Float32 …)."""
     if var.type == "Real":
@@ -323,7 +316,8 @@ def _check_value(prefix: str, name: str, var, value) -> None:
         if var.fmi_type == "Float32" and abs(float(value)) > FLOAT32_MAX:
             raise CosimError(f"{prefix}: {name} is a Float32; {value:g} is beyond its range (±3.4e38)")
     elif var.type == "Integer":
-        lo, hi = _INT_RANGE.get(var.fmi_type, _INT_RANGE["Integer"])
+        lo, hi = INT_RANGE.get(var.fmi_type, INT_RANGE["Integer"])
+        lo, hi = max(lo, -EXACT), min(hi, EXACT)
         if not lo <= value <= hi:
             exact = " (cosim carries integers exactly up to 2^53)" if var.fmi_type in ("Int64", "UInt64") else ""
             raise CosimError(f"{prefix}: {name} is {var.fmi_type or 'Integer'}: {value} is outside {lo} to {hi}"

@@ -16,8 +16,8 @@ from fmpy.fmi3 import FMU3Slave
 from cosim.errors import CosimError
 from cosim.fmi.extract import extracted
 from cosim.fmi.instance import FmuInstance, register_live
-from cosim.fmi.model import FmuInfo
-from cosim.orchestration import FLOAT32_MAX, flatten
+from cosim.fmi.model import FLOAT32_MAX, INT_RANGE, FmuInfo
+from cosim.orchestration import flatten
 
 _CTYPES = {"Float64": ctypes.c_double, "Float32": ctypes.c_float, "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8,
            "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16, "Int32": ctypes.c_int32, "UInt32": ctypes.c_uint32,
@@ -116,7 +116,7 @@ class Fmu3Instance(FmuInstance):
                 return
             v = info.variables[name]
             if v.element is not None:
-                values = self._array(v)
+                values = self._arrays.setdefault(v.vr, np.array(self.array_values(name), dtype=object))
                 values[v.element] = value
                 self._set(v.fmi_type, v.vr, list(values))
             else:
@@ -126,11 +126,12 @@ class Fmu3Instance(FmuInstance):
         except Exception:  # noqa: BLE001
             raise CosimError(f"{self.name}.{name}: setting {value!r} failed: {self.last_message()}") from None
 
-    def _array(self, v) -> np.ndarray:
-        if v.vr not in self._arrays:
-            names = [n for n, w in self.info.variables.items() if w.vr == v.vr and w.fmi_type == v.fmi_type]
-            self._arrays[v.vr] = np.array([self.info.variables[n].start for n in names], dtype=object)
-        return self._arrays[v.vr]
+    def array_values(self, element: str) -> list:
+        """The values of the array ``element`` belongs to: as last set, else its start values."""
+        v = self.info.variables[element]
+        if v.vr in self._arrays:
+            return list(self._arrays[v.vr])
+        return [self.info.variables[e].start for e in self.info.arrays[element[:element.rindex("[")]]]
 
     def _set(self, fmi_type: str, vr: int, values: list) -> None:
         if fmi_type == "Binary":
@@ -171,11 +172,17 @@ class Fmu3Instance(FmuInstance):
         return self._comp, f_set, f_get, f_step
 
 
-# [low, high) of each integer type after rounding (exact as float64), Float32's finite range
-_RANGE = {"Int8": (-2.0 ** 7, 2.0 ** 7), "UInt8": (0.0, 2.0 ** 8), "Int16": (-2.0 ** 15, 2.0 ** 15),
-          "UInt16": (0.0, 2.0 ** 16), "Int32": (-2.0 ** 31, 2.0 ** 31), "UInt32": (0.0, 2.0 ** 32),
-          "Int64": (-2.0 ** 63, 2.0 ** 63), "UInt64": (0.0, 2.0 ** 64), "Enumeration": (-2.0 ** 63, 2.0 ** 63),
-          "Float32": (-FLOAT32_MAX, np.nextafter(FLOAT32_MAX, np.inf))}
+# [low, high) of each integer call type after rounding (exact as float64), Float32's finite range
+_RANGE = {t: (float(lo), float(hi + 1)) for t, (lo, hi) in INT_RANGE.items()} | {
+    "Float32": (-FLOAT32_MAX, np.nextafter(FLOAT32_MAX, np.inf))}
+
+
+def _filled(t: str, values: list):
+    """A ctypes array of call type ``t`` holding ``values`` (None: 0)."""
+    out = (_CTYPES[t] * len(values))()
+    for k, x in enumerate(values):
+        out[k] = (bool(x) if t == "Boolean" else x) if x is not None else 0
+    return out
 
 
 class Binding3:
@@ -213,10 +220,7 @@ class Binding3:
         if direct:
             values = (ctypes.c_double * len(names)).from_address(self.view.ctypes.data + 8 * int(slots[0]))
         else:
-            values = (_CTYPES[t] * len(names))()
-            for k, n in enumerate(names):
-                start = fmu.info.variables[n].start
-                values[k] = (bool(start) if t == "Boolean" else start) if start is not None else 0
+            values = _filled(t, [fmu.info.variables[n].start for n in names])
         flat = np.arange(len(names))
         return self._group(t, slots, flat, vrs, values, direct, names)
 
@@ -225,13 +229,7 @@ class Binding3:
         v = fmu.info.variables[name]
         t = _CALL[v.fmi_type]
         if vr not in fmu._stores:
-            base = name[:name.rindex("[")]
-            values = (_CTYPES[t] * v.size)()
-            last = fmu._arrays.get(vr)
-            for k, e in enumerate(fmu.info.arrays[base]):
-                start = fmu.info.variables[e].start if last is None else last[k]
-                values[k] = (bool(start) if t == "Boolean" else start) if start is not None else 0
-            fmu._stores[vr] = values
+            fmu._stores[vr] = _filled(t, fmu.array_values(name))
         values = fmu._stores[vr]
         slots = np.array([s for s, _, _ in owned], dtype=int)
         flat = np.array([e for _, e, _ in owned], dtype=int)

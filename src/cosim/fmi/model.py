@@ -27,6 +27,14 @@ FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": 
               "Binary": "Binary", "Clock": "Clock"}
 
 
+# the integer range of each FMI integer type, [low, high] (FMI 2.0's Integer is 32-bit), and Float32's
+INT_RANGE = {"Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
+             "UInt16": (0, 2 ** 16 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "UInt32": (0, 2 ** 32 - 1),
+             "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1), "Integer": (-2 ** 31, 2 ** 31 - 1)}
+FLOAT32_MAX = 3.4028234663852886e38
+EXACT = 2 ** 53  # integers cross cosim's float64 buffer exactly up to this magnitude
+
+
 def _typed(vtype: str, start):
     """A start value as its Python type (fmpy may leave it as the XML text)."""
     if start is None or not isinstance(start, str):
