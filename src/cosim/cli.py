@@ -32,7 +32,7 @@ def _run_options(args, names) -> dict:
 
 def _cmd_run(args) -> int:
     from cosim.progress import RunLine, on_terminal
-    from cosim.run import RunOptions, simulate, summary
+    from cosim.run import RunOptions, simulate, step_control, summary
 
     opts = RunOptions(**_run_options(args, RunOptions.fields()),
                       live=(args.host, args.port) if args.live else None)
@@ -44,7 +44,8 @@ def _cmd_run(args) -> int:
         print(json.dumps({"log": str(result.log_path) if result.log_path else None, "steps": s.steps,
                           "wall_time_s": s.wall_time, "us_per_step": s.us_per_step,
                           "real_time_factor": s.real_time_factor, "torn_inputs": s.torn,
-                          "max_loop_residual": s.max_loop_residual, "ended": s.ended or None}, indent=2))
+                          "max_loop_residual": s.max_loop_residual, "ended": s.ended or None,
+                          "step_control": step_control(s) if s.tolerance is not None else None}, indent=2))
     elif not args.quiet:
         print(summary(result))
     return 0
@@ -416,8 +417,8 @@ def parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run an orchestration JSON (or an SSP archive) and log every signal to MCAP")
     r.add_argument("orchestration", help="orchestration JSON or .ssp file")
-    options.add_arguments(r, "output", "sets", "sources", "stop_time", "step_size", "algorithm", "extrapolation",
-                          "speed", "log", default_note={"output": "out/<name>.mcap",
+    options.add_arguments(r, "output", "sets", "sources", "stop_time", "step_size", "tolerance", "max_step",
+                          "algorithm", "extrapolation", "speed", "log", default_note={"output": "out/<name>.mcap",
                                                         "stop_time": "the orchestration's",
                                                         "step_size": "the orchestration's",
                                                         "algorithm": "the orchestration's",

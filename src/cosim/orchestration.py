@@ -19,6 +19,7 @@ from cosim.files import read_text
 from cosim.fmi.model import EXACT, FLOAT32_MAX, INT_RANGE, FmuInfo, flatten
 from cosim.patterns import matches
 from cosim import options, schema
+from cosim.execution.stepcontrol import StepSpec
 
 DEFAULT_ENERGY_WARNING = 0.02  # an element's net coupling energy / the energy that crossed its connections
 
@@ -60,6 +61,7 @@ class Orchestration:
     impedance: bool = False  # explicit masters: bodies integrate with their attachments' K, C, B
     energy_warning: float = DEFAULT_ENERGY_WARNING
     energy_monitor: bool = True  # on, and the algorithm's coupling is one it can watch
+    step: StepSpec | None = None  # run by tolerance (None: fixed steps of step_size)
     fmus: dict[str, FmuInfo] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     track_inputs: list[TrackInput] = field(default_factory=list)
@@ -125,7 +127,8 @@ def parse_value(text: str):
 
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
          algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = (),
-         speed: float | None = None, raw: dict | None = None) -> Orchestration:
+         speed: float | None = None, raw: dict | None = None, tolerance: float | None = None,
+         max_step: float | None = None) -> Orchestration:
     """Read, override and validate an orchestration; resolve its FMUs and connections.
     ``raw``: the orchestration as a dict already read from ``path`` (e.g. an SSP archive's)."""
     path = Path(path)
@@ -139,13 +142,16 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     schema.check(raw, "orchestration", path)
 
     _apply_overrides(raw, path, sets, sources, stop_time, step_size, algorithm, extrapolation, speed)
+    _apply_step_overrides(raw, path, step_size, tolerance, max_step)
     alg = raw["algorithm"]
     scheme = algorithms.get(alg["name"], f"{path}: algorithm.name")
 
     start = float(raw.get("start_time", 0.0))
     if raw.get("track", {}).get("run_length") and stop_time is None:
         raw["stop_time"] = start + float(raw["track"]["run_length"]) / float(raw["track"]["speed"])
-    stop, h = float(raw["stop_time"]), float(raw["step_size"])
+    stop = float(raw["stop_time"])
+    step = StepSpec.of(raw["step"], raw.get("step_size"), f"{path}: step") if "step" in raw else None
+    h = float(raw["step_size"]) if "step_size" in raw else step.initial
     if not math.isfinite(start):
         raise CosimError(f"{path}: start_time: expected a finite number, got {start}")
     for opt, val in ((options.STOP_TIME, stop), (options.STEP_SIZE, h)):
@@ -162,7 +168,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
                          decimation=int(log.get("decimation", 1)), implicit=alg,
                          impedance=bool(alg.get("impedance", scheme.impedance)),
                          energy_warning=float(alg.get("energy_warning", DEFAULT_ENERGY_WARNING)),
-                         energy_monitor=bool(alg.get("energy_monitor", True)) and scheme.energy_monitor)
+                         energy_monitor=bool(alg.get("energy_monitor", True)) and scheme.energy_monitor,
+                         step=step)
     if orch.impedance and scheme.rolls_back:
         raise CosimError(f"{path}: algorithm.impedance: the implicit master iterates every coupling; impedance "
                          f"coupling is for the explicit masters (auto, jacobi, gauss-seidel)")
@@ -215,6 +222,23 @@ def _apply_overrides(raw: dict, path: Path, sets, sources, stop_time, step_size,
     if extrapolation is not None:
         alg["extrapolation"] = options.EXTRAPOLATION.check(extrapolation)
     raw["algorithm"] = alg
+
+
+def _apply_step_overrides(raw: dict, path: Path, step_size, tolerance, max_step) -> None:
+    """--tolerance and --max-step make a run by tolerance (--step-size is then its first step); a
+    --step-size alone makes a file's run by tolerance a fixed-step run."""
+    if tolerance is not None:
+        raw.setdefault("step", {})["tolerance"] = options.TOLERANCE.check(tolerance)
+    if max_step is not None:
+        raw.setdefault("step", {})["max"] = options.MAX_STEP.check(max_step)
+    if step_size is not None:
+        if tolerance is None and max_step is None:
+            raw.pop("step", None)
+        else:
+            raw["step"]["initial"] = raw["step_size"]
+    if "step_size" not in raw and "step" not in raw:
+        raise CosimError(f"{path}: expected step_size (a fixed communication step [s]) or step (a tolerance: "
+                         f"{{\"tolerance\": 1e-3}})")
 
 
 def fmu_path(orch: Orchestration, instance: str) -> Path:

@@ -62,7 +62,9 @@ class RunOptions:
     sets: list[str] = field(default_factory=list)  # "instance.parameter=value" (instance globs allowed)
     sources: list[str] = field(default_factory=list)  # "NAME=VALUE" for the orchestration's sources
     stop_time: float | None = None  # [s]
-    step_size: float | None = None  # [s]
+    step_size: float | None = None  # [s] a fixed step (with a tolerance: the first step)
+    tolerance: float | None = None  # run by tolerance (cosim.execution.stepcontrol)
+    max_step: float | None = None  # [s] the largest step of a run by tolerance
     algorithm: str | None = None  # a registered algorithm (cosim.execution.algorithms)
     extrapolation: int | None = None  # 0, 1, 2
     speed: float | None = None  # the track's forward speed [m/s]
@@ -328,9 +330,34 @@ def _run(execution: Execution, logger: McapLog | None, progress=None) -> RunStat
     if logger is not None:
         logger.add_metadata("run", {"steps": stats.steps, "wall_time_s": stats.wall_time,
                                     "max_loop_residual": stats.max_loop_residual,
-                                    "coupling_energy": json.dumps(stats.energy[:20])})
+                                    "coupling_energy": json.dumps(stats.energy[:20]),
+                                    **({"step_control": json.dumps(step_control(stats))}
+                                       if stats.tolerance is not None else {})})
         logger.close(reason=f"ended early: {stats.ended}" if stats.ended else "finished")
     return stats
+
+
+def step_control(s: RunStats) -> dict:
+    """What the step controller did, for --json and the log's metadata."""
+    return {"tolerance": s.tolerance, "steps": s.steps, "rejected": s.rejected, "h_min_s": s.h_min,
+            "h_max_s": s.h_max, "max_error": s.max_error,
+            "mean_error": s.error_sum / s.sim_time if s.sim_time > 0 else 0.0,
+            "limiting_inputs": dict(sorted(s.worst.items(), key=lambda kv: -kv[1])[:5]),
+            "no_rollback": s.no_rollback or None}
+
+
+def _step_lines(s: RunStats) -> list[str]:
+    if s.tolerance is None:
+        return [f"tolerance ignored: {s.pinned}"] if s.pinned else []
+    top = sorted(s.worst.items(), key=lambda kv: -kv[1])[:3]
+    lines = [f"step control: tolerance {s.tolerance:g}, {s.steps} steps of {s.h_min:.3g}–{s.h_max:.3g} s, "
+             f"{s.rejected} rejected; error at most {s.max_error:.3g} × tolerance, on average "
+             f"{s.error_sum / max(s.sim_time, 1e-300):.3g} (see master.h, master.step_error)"]
+    if top:
+        lines.append(f"limiting inputs: {', '.join(f'{n} ({c} steps)' for n, c in top)}")
+    if s.no_rollback:
+        lines.append(f"note: {s.no_rollback}")
+    return lines
 
 
 def _energy_lines(s: RunStats, o) -> list[str]:
@@ -357,7 +384,8 @@ def summary(result: RunResult) -> str:
     how = {"auto": "auto (Gauss-Seidel, impedance coupling)"}.get(o.algorithm, o.algorithm)
     if o.impedance and o.algorithm != "auto":
         how += " with impedance coupling"
-    lines = [f"{o.path.name}: {s.steps} steps of {o.step_size:g} s with {how} "
+    steps = f"{s.steps} steps by tolerance" if s.tolerance is not None else f"{s.steps} steps of {o.step_size:g} s"
+    lines = [f"{o.path.name}: {steps} with {how} "
              f"(extrapolation order {o.extrapolation}), {s.wall_time:.3f} s wall, "
              f"{s.us_per_step:.1f} µs/step, real-time factor {s.real_time_factor:.1f}"]
     if o.algorithm == "implicit":
@@ -372,7 +400,7 @@ def summary(result: RunResult) -> str:
                      f"({s.initial_loop_iterations} Newton iteration(s)), predicted afterwards; "
                      f"max loop residual {s.max_loop_residual:.3g} (see master.loop_residual; "
                      f"auto or the implicit master solve them)")
-    lines += _energy_lines(s, o)
+    lines += _step_lines(s) + _energy_lines(s, o)
     if s.ended:
         lines.append(f"ended early: {s.ended}")
     if result.log_path:

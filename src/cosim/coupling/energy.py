@@ -133,11 +133,13 @@ class EnergyMonitor:
         """Index arrays for one gather before a step and one after it (h: the step [s])."""
         m, self.h = self.m, h
         rows, coef, motion, fac = [], [], [], []
+        n_kc = 0
         if self.terms is not None:  # K·Δx and C·Δv at mid-step, B·Δv/h
             rows += list(self.terms[0])
             coef += list(self.terms[1])
             motion += list(self.terms[2])
             fac += [0.5] * len(self.terms[0])
+            n_kc = len(fac)
             for k in np.flatnonzero(self.has_b):
                 rows.append(k)
                 coef.append(self.b_slot[k])
@@ -146,6 +148,7 @@ class EnergyMonitor:
         self.R = np.zeros((m, len(rows)))
         self.R[rows, np.arange(len(rows))] = 1.0
         self.fac = np.array(fac)
+        self.b_terms = slice(n_kc, len(fac))  # the B·Δv/h terms: the only ones a step's length changes
         self.nt = len(rows)
         self.idx0 = np.concatenate([self.x, np.array(coef, int), np.array(motion, int)]).astype(int)
         self.idx1 = np.concatenate([self.x, self.src0, np.array(motion, int)]).astype(int)
@@ -161,8 +164,9 @@ class EnergyMonitor:
 
     def before_step(self, h: float) -> None:
         """The state at t_n and the inputs the step was given (h: its length [s])."""
-        if h != self.h:
-            self.start(h)
+        if h != self.h:  # a step of another length (a last short step, a step controller)
+            self.fac[self.b_terms] = 1.0 / h
+            self.h = h
         m, nt = self.m, self.nt
         s0 = self.buf[self.idx0]
         self.x0, self.motion0 = s0[:m], s0[m + nt:]

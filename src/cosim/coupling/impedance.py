@@ -140,6 +140,14 @@ class ImpedanceCoupling:
         """After the evaluation at point n."""
         self.hist[n % 3] = self.buf[self.p.g_motion]
 
+    def step_inputs_weighted(self, r: int, w: np.ndarray) -> None:
+        """As :meth:`step_inputs`, with the motions at t_n in ring row ``r`` and the weights ``w`` (3,)
+        on t_n, t_{n-1}, t_{n-2} (an uneven history: a step controller's)."""
+        hist = self.hist
+        dm = (w[0] - 1.0) * hist[r] + w[1] * hist[(r - 1) % 3] + w[2] * hist[(r - 2) % 3]
+        p = self.p
+        self.xin[p.force_pos] += np.bincount(p.g_row, self.buf[p.g_coef] * dm, minlength=self.m)
+
     def step_inputs(self, n: int) -> None:
         """Add to the extrapolated force inputs of the step from point n the motion terms."""
         dm = (self.rot[n % 3] * self.flat).reshape(3, self.nt).sum(axis=0)  # ext(motion) − motion_n

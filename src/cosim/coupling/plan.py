@@ -27,7 +27,7 @@ from cosim.coupling import impedance as _imp
 from cosim.errors import CosimError
 
 SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
-MASTER_SIGNALS = ("master.loop_residual", "master.iterations")
+MASTER_SIGNALS = ("master.loop_residual", "master.iterations", "master.h", "master.step_error")
 
 
 FORCE_UNITS = ("N", "N.m", "Nm", "N*m", "kN", "kN.m")
@@ -71,12 +71,22 @@ class SignalTable:
     size: int
     master: list[str] = field(default_factory=lambda: list(MASTER_SIGNALS))  # in [n_signals, external0)
 
+    @property
+    def step(self) -> int:
+        """master.h: the step that ended at the point [s]."""
+        return self.n_signals + 2
+
+    @property
+    def step_error(self) -> int:
+        """master.step_error: the step's estimated coupling error over the tolerance (0: not estimated)."""
+        return self.n_signals + 3
+
     def name_of(self, index: int) -> str:
         return next(n for n, s in self.slot.items() if s == index)
 
     @property
     def energy0(self) -> int:
-        """First coupling-energy signal (after loop_residual and iterations)."""
+        """First coupling-energy signal (after the master's own signals)."""
         return self.n_signals + len(MASTER_SIGNALS)
 
 

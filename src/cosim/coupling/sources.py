@@ -43,6 +43,10 @@ class TimeSource:
     def __init__(self, inputs):
         self.inputs = list(inputs)
 
+    def breakpoints(self) -> list[float]:
+        """Times [s] at which a source switches on (a step, a sine's start)."""
+        return sorted({s.at for s in self.inputs if s.kind != "constant"})
+
     def values(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         return np.column_stack([s(t) for s in self.inputs]) if self.inputs else np.zeros((len(t), 0))

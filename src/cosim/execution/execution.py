@@ -7,14 +7,16 @@ FMU asking to end the simulation) and calls the observers (log, progress, energy
 """
 from __future__ import annotations
 
+import math
 import time as _time
 
 import numpy as np
 
 from cosim.coupling import plan as _plan
-from cosim.errors import RunInterrupted, SimulationStopped
+from cosim.errors import CosimError, RunInterrupted, SimulationStopped
 from cosim.execution import algorithms, grid as _grid
 from cosim.execution.observers import RunStats
+from cosim.execution.stepcontrol import PIController
 from cosim.execution.system import BoundSystem, log_index
 
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
@@ -60,10 +62,26 @@ class Execution:
         self.plan = plan if plan is not None else plan_of(orch, external, logging)
         self.system = BoundSystem(orch, instances, self.plan, self.algorithm.sets_every_input,
                                   self._fmu_asks_to_end)
-        self.grid = _grid.fixed(orch, external, self.plan.theta, self.plan.external_pos)
+        self.grid = self._grid(orch, external)
         self.log_index = log_index(self.plan)
         self.observers = list(observers)
         self.algorithm.setup(self.system, self.grid)
+
+    def _grid(self, orch, external):
+        """Fixed steps, or the step controller's grid for a run by tolerance (``orch.step``)."""
+        self.pinned = ""  # why a run by tolerance takes fixed steps
+        if orch.step is not None:
+            fixed = [n for n, info in orch.fmus.items() if not info.can_vary_step]
+            if not self.algorithm.adaptive:
+                raise CosimError(f"{orch.path}: step.tolerance: the {self.algorithm.name} algorithm does not "
+                                 f"estimate its step error; a run by tolerance takes "
+                                 f"{', '.join(n for n in algorithms.names() if algorithms.get(n).adaptive)}")
+            if fixed:
+                self.pinned = (f"{', '.join(fixed)} cannot change its step size (canHandleVariableCommunication"
+                               f"StepSize is false): fixed steps of {orch.step_size:g} s, not by tolerance")
+            else:
+                return _grid.adaptive(orch, orch.step, external)
+        return _grid.fixed(orch, external, self.plan.theta, self.plan.external_pos)
 
     def add_observer(self, observer) -> None:
         """Call ``observer`` at every point from the start (see :mod:`cosim.execution.observers`)."""
@@ -94,8 +112,9 @@ class Execution:
                 obs.point(0, grid.t0, 0.0)
         wall0 = _time.perf_counter()
         n = 0
+        stats.pinned = self.pinned
         try:
-            n = self._loop(observers)
+            n = self._adaptive_loop(observers, stats) if grid.adaptive else self._loop(observers)
         except _FmuEnded as e:
             n = e.steps
             stats.ended = self._ended_text(e.t)
@@ -118,8 +137,12 @@ class Execution:
         step, time_of, size_of, n_full = self.algorithm.step, grid.time, grid.step_size, grid.n_full
         h = grid.h
         t = grid.t0
+        h_slot = system.table.step
+        buf[h_slot] = h
         for n in range(grid.n_steps):
             hs = h if n < n_full else size_of(n)
+            if n == n_full:
+                buf[h_slot] = hs
             if not step(n, t, hs):  # on a fixed grid a step cannot be redone smaller
                 raise SimulationStopped(f"the {self.algorithm.name} algorithm rejected the step at t = {t:.6g} s "
                                         f"(h = {hs:g} s) and a fixed-step run cannot redo it")
@@ -138,6 +161,66 @@ class Execution:
             for f in watch:
                 f(n + 1, t, hs)
         return grid.n_steps
+
+    def _adaptive_loop(self, observers, stats: RunStats) -> int:
+        """Steps chosen by the controller (:mod:`cosim.execution.stepcontrol`) until the stop time; a step
+        whose error exceeds the tolerance is redone smaller where every FMU can restore its state."""
+        grid, system, stop, alg = self.grid, self.system, self.stop, self.algorithm
+        spec, buf, table = self.orch.step, system.buf, system.table
+        ctrl = PIController(spec, alg.error_order)
+        rollback = all(info.can_get_set_state for info in self.orch.fmus.values())
+        if not rollback:
+            no = [n for n, info in self.orch.fmus.items() if not info.can_get_set_state]
+            stats.no_rollback = f"{', '.join(no)} cannot save its state: steps are adapted, never redone"
+        measure = [o.point for o in observers if getattr(o, "writes_signals", False) and hasattr(o, "point")]
+        watch = [o.point for o in observers if not getattr(o, "writes_signals", False) and hasattr(o, "point")]
+        h_floor = spec.min * (1.0 + 1e-9)
+        t, h, n = grid.t0, grid.h, 0
+        stats.tolerance, stats.h_min, stats.h_max = spec.tolerance, math.inf, 0.0
+        while t < grid.t1:
+            hs, at = grid.next_step(t, h)
+            saved = alg.save() if rollback else None
+            err = alg.try_step(t, hs, at)
+            if not buf.dot(buf) < 1e200:  # a run-away or non-finite signal: the step was too long
+                err = math.inf
+            if not err <= 1.0 and hs > h_floor:
+                h = ctrl.reject(err, hs)
+                if saved is not None:
+                    alg.restore(saved)
+                    alg.discard(saved)
+                    stats.rejected += 1
+                    continue
+            else:
+                h = ctrl.accept(err, hs)
+            if saved is not None:
+                alg.discard(saved)
+            n += 1
+            t = self._landed(t + hs, at)
+            system.t = t
+            alg.accept(t, at)
+            if at:
+                ctrl.reset()
+            buf[table.step], buf[table.step_error] = hs, err
+            stats.count_step(hs, err, alg.worst())
+            for f in measure:
+                f(n, t, hs)
+            if not buf.dot(buf) < 1e200:
+                self._check_finite(t, observers)
+            if stop.name is not None:
+                self._final_point(t, observers)
+                if stop.name == ENDED_BY_FMU:
+                    raise _FmuEnded(n, t)
+                raise RunInterrupted(f"interrupted by {stop.name} at t = {t:.6g} s", stop.name)
+            for f in watch:
+                f(n, t, hs)
+        return n
+
+    def _landed(self, t: float, breakpoint: bool) -> float:
+        """The point a step reached: a breakpoint exactly when it ends on one."""
+        if not breakpoint:
+            return t
+        bp = self.grid.breakpoints
+        return float(bp[int(np.argmin(np.abs(bp - t)))])
 
     def _finish(self, stats: RunStats, observers) -> None:
         self.algorithm.finish(stats)

@@ -1,4 +1,4 @@
-"""The time grid of a fixed-step run: its points, the last short step, the external inputs on it."""
+"""The time grid of a run: fixed steps (with a last short step), or adaptive steps between breakpoints."""
 from __future__ import annotations
 
 import math
@@ -24,6 +24,7 @@ class TimeGrid:
     track_at: np.ndarray | None = None
     track_step: np.ndarray | None = None
     external: object = None  # the external inputs' values at any times: .values(times) -> (len, n)
+    adaptive = False  # steps of h (the step controller's grid is AdaptiveGrid)
 
     @property
     def n_steps(self) -> int:
@@ -64,3 +65,47 @@ def fixed(orch, track=None, theta=None, track_pos=None) -> TimeGrid:
         mid = theta[track_pos] < 1.0
         grid.track_step = np.where(mid, track.values(points[:-1] + 0.5 * np.diff(points)), grid.track_at[1:])
     return grid
+
+
+@dataclass
+class AdaptiveGrid:
+    """The grid of a run by tolerance: the step controller picks each step, which ends exactly on every
+    ``breakpoint`` (a known discontinuity of an external input; the stop time is the last one).
+
+    ``h``: the first step [s]; ``h_min``, ``h_max``: its bounds [s]."""
+
+    t0: float  # [s]
+    t1: float  # [s]
+    h: float  # [s]
+    h_min: float  # [s]
+    h_max: float  # [s]
+    breakpoints: np.ndarray  # [s] sorted, in (t0, t1], t1 last
+    external: object = None
+    track_at = None  # external inputs are evaluated at each step's own times
+    track_step = None
+    adaptive = True
+
+    def next_step(self, t: float, h: float) -> tuple[float, bool]:
+        """The step to take from ``t`` when the controller asks for ``h``: shortened (or stretched by up
+        to 10 %) to land on the next breakpoint, halved before it to avoid a sliver; and whether the step
+        ends on the breakpoint."""
+        bp = self.breakpoints
+        b = float(bp[np.searchsorted(bp, t + 1e-12 * max(1.0, abs(t)), side="right")]) if t < self.t1 else self.t1
+        rest = b - t
+        if rest <= 1.1 * h:
+            return rest, True
+        if rest < 2.0 * h:
+            return 0.5 * rest, False
+        return h, False
+
+
+def adaptive(orch, spec, external=None) -> AdaptiveGrid:
+    """The grid of a run by tolerance ``spec`` (:class:`cosim.execution.stepcontrol.StepSpec`), with the
+    external inputs' discontinuities as breakpoints."""
+    t0, t1 = orch.start_time, orch.stop_time
+    times = [t1]
+    for part in getattr(external, "parts", []):
+        if hasattr(part, "breakpoints"):
+            times += [b for b in part.breakpoints() if t0 < b < t1]
+    bps = np.unique(np.asarray(times, dtype=float))
+    return AdaptiveGrid(t0, t1, min(spec.initial, t1 - t0), spec.min, spec.max, bps, external=external)

@@ -36,6 +36,24 @@ class RunStats:
     energy_warnings: list = field(default_factory=list)  # (element, t [s], ratio) as they were flagged
     loops_solved: bool = False  # inertance loops solved at every point (impedance coupling)
     ended: str = ""  # why the run ended before the stop time as a finished run (an FMU asked to)
+    # a run by tolerance (cosim.execution.stepcontrol)
+    tolerance: float | None = None
+    rejected: int = 0  # steps redone smaller
+    h_min: float = 0.0  # the smallest step taken [s]
+    h_max: float = 0.0  # the largest step taken [s]
+    max_error: float = 0.0  # the largest accepted step error over the tolerance
+    worst: dict = field(default_factory=dict)  # input -> accepted steps on which its error was the largest
+    error_sum: float = 0.0  # Σ ε·h over accepted steps [s] (mean error: error_sum / sim_time)
+    pinned: str = ""  # why a run by tolerance took fixed steps
+    no_rollback: str = ""  # why it could not redo a step
+
+    def count_step(self, h: float, err: float, worst: str) -> None:
+        """An accepted step of ``h`` [s] with error ``err`` over the tolerance on input ``worst``."""
+        self.h_min, self.h_max = min(self.h_min, h), max(self.h_max, h)
+        self.max_error = max(self.max_error, err)
+        self.error_sum += err * h
+        if worst:
+            self.worst[worst] = self.worst.get(worst, 0) + 1
 
     @property
     def iterations_per_step(self) -> float:
@@ -63,10 +81,11 @@ class LogObserver:
         self._values = (lambda: buf[idx]) if idx is not None else \
             (lambda n=execution.system.table.external0: buf[:n])
         grid = execution.grid
-        self.last = grid.n_steps if grid.h_last else -1
+        self.last = grid.n_steps if not grid.adaptive and grid.h_last else -1
+        self.t_end = grid.t1 if grid.adaptive else math.inf  # a run by tolerance logs its stop time
 
     def point(self, n: int, t: float, h: float) -> None:
-        if n % self.decimation == 0 or n == self.last:
+        if n % self.decimation == 0 or n == self.last or t >= self.t_end:
             self.log.write(t, self._values())
 
     def final_point(self, t: float) -> None:

@@ -197,6 +197,16 @@ class TrackSource:
                                  f"{item.target} needs {lo:g}–{hi:g} m (speed {self.speed:g} m/s, "
                                  f"offset {item.offset:g} m, {t0:g}–{t1:g} s)")
 
+    def breakpoints(self) -> list[float]:
+        """Times [s] at which an input jumps: a distance listed twice in the track (a road step), at
+        each input's own offset."""
+        d = self.track.distance
+        jumps = d[1:][np.diff(d) <= 0.0]
+        if not len(jumps) or self.speed <= 0.0:
+            return []
+        return sorted({float(t) for item in self.inputs if item.column not in DERIVED_COLUMNS
+                       for t in (jumps - self.start - item.offset) / self.speed})
+
     def values(self, t: np.ndarray) -> np.ndarray:
         """Array (len(t), n_inputs) of the inputs' values at times ``t`` [s]."""
         t = np.asarray(t, dtype=float)

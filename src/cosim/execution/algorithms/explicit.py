@@ -28,7 +28,8 @@ import numpy as np
 from cosim.coupling.energy import EnergyMonitor
 from cosim.coupling.impedance import ImpedanceCoupling
 from cosim.execution.algorithms.base import Algorithm
-from cosim.execution.algorithms.prediction import InputPredictor, extrapolation_weights
+from cosim.execution.algorithms.estimate import CouplingError
+from cosim.execution.algorithms.prediction import InputPredictor, extrapolation_weights, uneven_weights
 from cosim.execution.algorithms.tears import Tears
 
 
@@ -44,9 +45,18 @@ class Explicit(Algorithm):
         self.tears = self.imp = self.monitor = None
         self._h = None  # the step length the stepper is weighted for [s]
 
+    adaptive = True  # runs by tolerance: see try_step
+
+    @property
+    def error_order(self) -> int:
+        return self.order + 1  # an extrapolation of order p misses by O(h^(p+1))
+
     def initialise(self) -> int:
         system, grid, orch = self.system, self.grid, self.orch
-        iterations = system.start_point(grid.track_at[0] if len(system.track_pos) else None)
+        track0 = None
+        if len(system.track_pos):
+            track0 = grid.track_at[0] if not grid.adaptive else grid.external.values([grid.t0])[0]
+        iterations = system.start_point(track0)
         system.buf[system.table.iterations] = 1.0
         if system.schedule.torn:
             self.tears = Tears(system, self.order, solve=orch.impedance)
@@ -56,6 +66,8 @@ class Explicit(Algorithm):
                                          extrapolation_weights(self.order, np.array([0.5]))[:, 0])
             self.imp.start()
         self.monitor = self._energy_monitor()
+        if grid.adaptive:
+            self._start_adaptive()
         return iterations
 
     def observers(self) -> list:
@@ -139,6 +151,110 @@ class Explicit(Algorithm):
             return True
 
         return step
+
+    # -- steps of varying length (a run by tolerance) ----------------------------------------
+    def _start_adaptive(self) -> None:
+        system = self.system
+        self.k, self.depth = 0, 0  # ring row of t_n; usable earlier points (0 after a breakpoint)
+        self.times = [self.grid.t0] * 3  # t_n, t_{n-1}, t_{n-2} [s]
+        exact = np.zeros(len(system.in_slots), dtype=bool)
+        exact[system.track_pos] = True
+        for s in system.steps:
+            for fresh in (s.fresh_end, s.fresh_mid):
+                if fresh is not None:
+                    exact[fresh[0]] = True
+        self.estimate = CouplingError(system, self.imp, exact, self.orch.step.tolerance)
+        self.track_mid = system.theta[system.track_pos] < 1.0
+        self.last = (0.0, -1)
+
+    def try_step(self, t: float, h: float, breakpoint: bool) -> float:
+        system, buf, xin = self.system, self.system.buf, self.system.xin
+        rows, r, imp, tears = self.inputs.rows, self.k % 3, self.imp, self.tears
+        u0 = rows[r]
+        u0[:] = buf[system.in_slots]
+        depth = min(self.depth, self.order)
+        h0, h1 = self.times[0] - self.times[1], self.times[1] - self.times[2]
+        W = uneven_weights(depth, system.theta * h, h0, h1)
+        np.multiply(W[0], u0, out=xin)
+        if depth:
+            xin += W[1] * rows[(r - 1) % 3]
+            if depth > 1:
+                xin += W[2] * rows[(r - 2) % 3]
+        track_pos, external = system.track_pos, self.grid.external
+        if len(track_pos):  # a step that ends on a jump is given the value just before it
+            v = external.values([t + 0.5 * h, t + h * (1.0 - 1e-9) if breakpoint else t + h])
+            xin[track_pos] = np.where(self.track_mid, v[0], v[1])
+        if imp is not None:
+            imp.step_inputs_weighted(r, uneven_weights(depth, np.array([0.5 * h]), h0, h1)[:, 0])
+        pred = xin.copy()
+        if self.monitor is not None:
+            self.monitor.before_step(h)
+        self._step_instances(t, h, u0)
+        system.t = t + h
+        if len(track_pos):
+            e0 = system.table.external0
+            buf[e0:e0 + len(track_pos)] = external.values([t + h])[0]
+        if tears is not None:
+            tears.predict(h / h0 if depth else 0.0)
+        system.evaluate(system.ops_step)
+        if tears is not None:
+            self.max_res = max(self.max_res, tears.settle())
+        if imp is not None:
+            imp.record(self.k + 1)
+        u_prev = rows[(r - 1) % 3] if self.depth else None
+        motion = (imp.hist[(r - 1) % 3], imp.hist[r]) if imp is not None else None
+        self.last = self.estimate.error(pred, u0, u_prev, h0, h, motion)
+        return self.last[0]
+
+    def _step_instances(self, t: float, h: float, u0: np.ndarray) -> None:
+        """doStep every instance from t over h on the inputs in xin (Gauss-Seidel: with fresh states)."""
+        system, buf, xin, order = self.system, self.system.buf, self.system.xin, self.order
+        failed = system.failed
+        for comp, f_set, f_step, sb, f_end, f_mid, prelim, f_get in system.steps:
+            if f_end is not None:
+                xin[f_end[0]] = buf[f_end[1]]
+            if f_mid is not None:
+                xin[f_mid[0]] = buf[f_mid[1]] if order == 0 else 0.5 * (u0[f_mid[0]] + buf[f_mid[1]])
+            if sb is not None and f_set(comp, sb[0], sb[1], sb[2]) > 1:
+                failed(comp, "set")
+            if f_step(comp, t, h, 1) > 1:
+                failed(comp, "doStep")
+            if prelim is not None and f_get(comp, prelim[0], prelim[1], prelim[2]) > 1:
+                failed(comp, "get")
+
+    def worst(self) -> str:
+        k = self.last[1]
+        return self.estimate.names[k] if k >= 0 else ""
+
+    def accept(self, t: float, breakpoint: bool) -> None:
+        self.k += 1
+        self.times = [t, self.times[0], self.times[1]]
+        self.depth = 0 if breakpoint else min(self.depth + 1, 2)  # the inputs jump: history starts again
+        self.estimate.update_scale()
+
+    def save(self):
+        system, imp, tears = self.system, self.imp, self.tears
+        states = [(f, f.get_state()) for f in system.inst.values()]
+        ring = imp.hist[(self.k + 1) % 3].copy() if imp is not None else None  # record() overwrites it
+        loop = (tears.th1, tears.th2, tears.pred) if tears is not None else None
+        return states, system.buf.copy(), system.t, ring, loop, self.max_res
+
+    def restore(self, saved) -> None:
+        states, buf, t, ring, loop, max_res = saved
+        system = self.system
+        for f, s in states:
+            f.set_state(s)
+        system.forget_inputs()  # the restored FMUs hold the inputs of the saved state
+        system.buf[:] = buf
+        system.t, self.max_res = t, max_res
+        if ring is not None:
+            self.imp.hist[(self.k + 1) % 3] = ring
+        if loop is not None:
+            self.tears.th1, self.tears.th2, self.tears.pred = loop
+
+    def discard(self, saved) -> None:
+        for f, s in saved[0]:
+            f.free_state(s)
 
     def _energy_monitor(self) -> EnergyMonitor | None:
         system, orch = self.system, self.orch

@@ -17,6 +17,21 @@ def extrapolation_weights(order: int, th: np.ndarray) -> np.ndarray:
     return w
 
 
+def uneven_weights(order: int, s: np.ndarray, h0: float, h1: float) -> np.ndarray:
+    """Weights (3, n) on the values at t_n, t_{n-1} = t_n − h0, t_{n-2} = t_{n-1} − h1 giving the
+    value at t_n + s (s [s] per input): the Newton form on an uneven history."""
+    w = np.zeros((3, len(s)))
+    if order == 0:
+        w[0] = 1.0
+    elif order == 1:
+        w[0], w[1] = 1.0 + s / h0, -s / h0
+    else:
+        w[0] = (s + h0) * (s + h0 + h1) / (h0 * (h0 + h1))
+        w[1] = -s * (s + h0 + h1) / (h0 * h1)
+        w[2] = s * (s + h0) / (h1 * (h0 + h1))
+    return w
+
+
 class InputPredictor:
     """The history of the driven inputs for their extrapolation over a step.
 

@@ -33,8 +33,14 @@ class Tears:
             return [item(x) for x in self.one]
         return [sum([item(x) for x in s]) for s in self.srcs]
 
-    def predict(self) -> None:
-        self.pred = self.th1 if self.order == 0 else [2.0 * a - b for a, b in zip(self.th1, self.th2)]
+    def predict(self, ratio: float = 1.0) -> None:
+        """Before the evaluation; ``ratio``: this step over the last (0: hold, after a discontinuity)."""
+        if self.order == 0 or ratio == 0.0:
+            self.pred = self.th1
+        elif ratio == 1.0:
+            self.pred = [2.0 * a - b for a, b in zip(self.th1, self.th2)]
+        else:
+            self.pred = [a + ratio * (a - b) for a, b in zip(self.th1, self.th2)]
         self.buf[self.tear0:self.tear0 + self.nt] = self.pred
 
     def settle(self) -> float:
