@@ -101,7 +101,8 @@ def test_decimation_and_log_selection(tmp_path, built_fmus):
     log = read(res.log_path)
     assert len(log.time) == 501
     assert all(n.startswith("body.") or n.startswith("master.coupling_energy.")
-               or n in ("strut.force", "master.loop_residual", "master.iterations") for n in log.signals)
+               or n in ("strut.force", "master.loop_residual", "master.iterations", "master.h",
+                        "master.step_error") for n in log.signals)
     full = read(simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "f.mcap").log_path)
     assert np.array_equal(log["body.top.z.a"], full["body.top.z.a"][::10])
 

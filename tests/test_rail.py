@@ -49,7 +49,7 @@ def test_restrained_wheelset_critical_speed_matches_eigenvalues(built_fmus, tmp_
     A = lambda V: ref.wheelset_hunting_matrix(V, w["m"], w["Izz"], k["f11"], k["f33"], k["lambda"],  # noqa: E731
                                               k["r0"], k["a"], w["b1"], kx, ky, c, c)
     v_eig = ref.eigen_critical_speed(A, 5.0, 400.0)
-    res = critical_speed.search(path, 0.5 * v_eig, 1.6 * v_eig, points=3, tolerance=0.005, workers=2)
+    res = critical_speed.search(path, 0.5 * v_eig, 1.6 * v_eig, points=3, bracket=0.005, workers=2)
     assert res.status == "found"
     assert res.v_cr == pytest.approx(v_eig, rel=0.02)
     assert res.sigma_below < 0.0 < res.sigma_above

@@ -29,10 +29,10 @@ SHORTER = [
     ("cosim run orchestrations/four_axle_S1.json", ["--stop-time", "0.3"]),
     ("cosim run out/pi.ssp", ["--stop-time", "0.5"]),
     ("cosim run out/rig_syn.json", ["--stop-time", "9", "--set", "rig.duration=8", "--set", "rig.f0=1"]),
-    ("cosim critical-speed orchestrations/car_002_S1.json", ["--points", "2", "--tolerance", "0.3",
+    ("cosim critical-speed orchestrations/car_002_S1.json", ["--points", "2", "--bracket", "0.3",
                                                               "--stop-time", "1"]),
-    ("cosim critical-speed orchestrations/restrained_wheelset.json", ["--points", "2", "--tolerance", "0.2"]),
-    ("cosim critical-speed out/car_S2_sx.json", ["--points", "2", "--tolerance", "0.3", "--stop-time", "1"]),
+    ("cosim critical-speed orchestrations/restrained_wheelset.json", ["--points", "2", "--bracket", "0.2"]),
+    ("cosim critical-speed out/car_S2_sx.json", ["--points", "2", "--bracket", "0.3", "--stop-time", "1"]),
 ]
 
 
@@ -46,16 +46,16 @@ SHORTER_FILES = {"batch_001_table2.json": _table2_short,
                  "batch_quarter_car_inerter.json": lambda d: d.update(set={"stop_time": 0.5},
                                                                        grid={"strut.b": [0, 6, 320]}),
                  "batch_002_table3.json": lambda d: d.update(cases=d["cases"][:2], critical_speed=dict(
-                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
+                     d["critical_speed"], points=2, bracket=0.3, stop_time=1.0)),
                  "batch_002_designs.json": lambda d: d.update(cases=d["cases"][5:7], critical_speed=dict(
-                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
+                     d["critical_speed"], points=2, bracket=0.3, stop_time=1.0)),
                  "batch_002_trains.json": lambda d: d.update(cases=d["cases"][10:12], critical_speed=dict(
-                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
+                     d["critical_speed"], points=2, bracket=0.3, stop_time=1.0)),
                  "batch_002_S3_cells.json": lambda d: d.update(cases=d["cases"][:2], critical_speed=dict(
-                     d["critical_speed"], points=2, tolerance=0.3, stop_time=1.0)),
+                     d["critical_speed"], points=2, bracket=0.3, stop_time=1.0)),
                  "optimize_002_S3_sx.json": lambda d: (d.update(optimizer={"maxiter": 1, "popsize": 1, "seed": 1}),
                                                        d["objective"]["critical_speed"].update(
-                                                           points=2, tolerance=0.3, stop_time=1.0))}
+                                                           points=2, bracket=0.3, stop_time=1.0))}
 
 
 def blocks() -> list[tuple[int, str, str, bool]]:

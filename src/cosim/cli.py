@@ -228,7 +228,8 @@ def _cmd_critical_speed(args) -> int:
                   f"{wall:.0f} s elapsed)" + (f"  numerical failure: {tr.numerical}" if tr.numerical else ""),
                   file=sys.stderr, flush=True)
 
-    res = cs.search(args.orchestration, args.min, args.max, points=args.points, tolerance=args.tolerance,
+    res = cs.search(args.orchestration, args.min, args.max, points=args.points, bracket=args.bracket,
+                    tolerance=args.tolerance, max_step=args.max_step,
                     workers=args.workers or cs.default_workers(), sets=args.sets or [], disturbance=args.disturb,
                     signals=args.signal, stop_time=args.stop_time, step_size=args.step_size, progress=progress)
     print(json.dumps(res.to_dict(), indent=2) if args.json else cs.format_result(res))
@@ -535,14 +536,14 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--max", type=POSITIVE, default=150.0, help="highest speed [m/s]")
     q.add_argument("--points", type=_number(int, 2, inclusive=True), default=6,
                    help="coarse grid of speeds before narrowing")
-    q.add_argument("--tolerance", type=POSITIVE, default=0.005, help="relative bracket width to stop at")
+    q.add_argument("--bracket", type=POSITIVE, default=0.005, help="relative bracket width to stop at")
     q.add_argument("--workers", type=COUNT, help="parallel processes (default: CPUs, at most 4)")
     options.add_arguments(q, "sets")
     q.add_argument("--disturb", metavar="INSTANCE.PARAM=VALUE", help="initial disturbance (default: first "
                    "wheelset y0=0.003)")
     q.add_argument("--signal", action="append", help="signal whose oscillation is analysed (repeatable; "
                    "default: every wheelset's cog.y.x and cog.yaw.x)")
-    options.add_arguments(q, "stop_time", "step_size", default_note={"stop_time": "the orchestration's: the length "
+    options.add_arguments(q, "stop_time", "step_size", "tolerance", "max_step", default_note={"stop_time": "the orchestration's: the length "
                                                                    "of each trial",
                                                                    "step_size": "the orchestration's"})
     q.add_argument("--json", action="store_true")

@@ -34,8 +34,8 @@ from the log when the metric list changed); failed runs are run again.
 
 With ``critical_speed`` (instead of ``metrics``) every run is a critical-speed search of its
 orchestration (:func:`cosim.studies.critical_speed.search`; keys ``min``, ``max`` [m/s],
-``points``, ``tolerance``, ``stop_time`` [s], ``disturbance``, ``signals``, ``workers``: trial
-processes per run, default 1) and its metrics are the columns of :data:`CRITICAL_SPEED_COLUMNS`.
+``points``, ``bracket`` (relative width), ``tolerance`` (trials by tolerance), ``stop_time`` [s],
+``disturbance``, ``signals``, ``workers``: trial processes per run, default 1) and its metrics are the columns of :data:`CRITICAL_SPEED_COLUMNS`.
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ from cosim.studies import metrics as _metrics
 from cosim.studies import runs as study_runs
 from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
 
-CRITICAL_SPEED_KEYS = {"min", "max", "points", "tolerance", "stop_time", "disturbance", "signals", "workers"}
+CRITICAL_SPEED_KEYS = {"min", "max", "points", "bracket", "tolerance", "stop_time", "disturbance", "signals", "workers"}
 # a critical-speed run's metrics: V_cr [m/s] and [km/h] (NaN when not bracketed), V_cr or the end of the
 # range it lies beyond (stable to max: max; unstable at min: min), the decay rates at the bracket's
 # ends [1/s], the trials run and those that failed numerically
@@ -292,7 +292,8 @@ def check_critical_speed(cs, where: str) -> dict:
             raise CosimError(f"{where}.{k}: expected a speed > 0 [m/s], got {cs.get(k)!r}")
     if cs["min"] >= cs["max"]:
         raise CosimError(f"{where}: expected min < max, got {cs['min']} and {cs['max']} m/s")
-    for k, types in (("points", int), ("workers", int), ("tolerance", (int, float)), ("stop_time", (int, float))):
+    for k, types in (("points", int), ("workers", int), ("bracket", (int, float)),
+                     ("tolerance", (int, float)), ("stop_time", (int, float))):
         v = cs.get(k)
         if v is not None and (isinstance(v, bool) or not isinstance(v, types) or v <= 0):
             raise CosimError(f"{where}.{k}: expected a positive {'integer' if types is int else 'number'}, got {v!r}")

@@ -87,15 +87,16 @@ def growth_rate(t, Y) -> tuple[float, float]:
 
 def _trial(job) -> dict:
     """One run at one speed (in a worker process); returns a Trial as a dict or an error."""
-    path, speed, sets, signals, stop_time, step_size = job
+    path, speed, sets, signals, stop_time, step_size, tolerance, max_step = job
     from cosim import orchestration as _orch
     from cosim.logs import read
     from cosim.run import simulate
 
     try:
-        orch = _orch.load(path, sets=sets, speed=speed, stop_time=stop_time, step_size=step_size)
+        orch = _orch.load(path, sets=sets, speed=speed, stop_time=stop_time, step_size=step_size,
+                          tolerance=tolerance, max_step=max_step)
         orch.log_patterns = list(signals)
-        orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size)))
+        orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size))) if orch.step is None else 1
         with tempfile.TemporaryDirectory(prefix="cosim_vcr_") as tmp:
             out = Path(tmp) / "trial.mcap"
             stopped = False
@@ -153,10 +154,12 @@ def _default_disturbance(orch) -> str:
     raise CosimError(f"{orch.path}: no wheelset instance to disturb; give --disturb INSTANCE.PARAM=VALUE")
 
 
-def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float = 0.005, workers: int = 2,
+def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0.005, workers: int = 2,
            sets=(), disturbance: str | None = None, signals=None, stop_time: float | None = None,
-           step_size: float | None = None, max_rounds: int = 12, progress=None) -> CriticalSpeed:
-    """Find the critical speed of orchestration ``path`` in [v_min, v_max] m/s."""
+           step_size: float | None = None, max_rounds: int = 12, progress=None, tolerance: float | None = None,
+           max_step: float | None = None) -> CriticalSpeed:
+    """Find the critical speed of orchestration ``path`` in [v_min, v_max] m/s to a relative ``bracket``;
+    ``tolerance``, ``max_step``: each trial runs by tolerance (:mod:`cosim.execution.stepcontrol`)."""
     from cosim import orchestration as _orch
 
     if not (0.0 < v_min < v_max):
@@ -176,7 +179,8 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
     pool = _pool(workers)
 
     def run(speeds):
-        jobs = [(str(path), float(v), all_sets, list(signals), stop_time, step_size) for v in speeds]
+        jobs = [(str(path), float(v), all_sets, list(signals), stop_time, step_size, tolerance, max_step)
+                for v in speeds]
         results = pool.map(_trial, jobs) if pool else [_trial(j) for j in jobs]
         for r in results:
             if "error" in r:
@@ -206,7 +210,7 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
             if any(tr.numerical and tr.speed > first[-1].speed for tr in trials):
                 res.status = "undetermined"  # V_cr lies above the last decaying trial, not necessarily above the range
             return res
-        lo, hi = _narrow(run, lo, hi, tolerance, workers, max_rounds)
+        lo, hi = _narrow(run, lo, hi, bracket, workers, max_rounds)
         v_cr = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
         res.v_cr, res.status = float(v_cr), "found"
         res.sigma_below, res.sigma_above, res.bracket = lo.sigma, hi.sigma, (lo.speed, hi.speed)
@@ -217,15 +221,15 @@ def search(path, v_min: float, v_max: float, points: int = 6, tolerance: float =
             pool.join()
 
 
-def _narrow(run, lo: Trial, hi: Trial, tolerance: float, workers: int, max_rounds: int) -> tuple[Trial, Trial]:
+def _narrow(run, lo: Trial, hi: Trial, bracket: float, workers: int, max_rounds: int) -> tuple[Trial, Trial]:
     """Regula falsi on σ(V) between lo (σ < 0) and hi (σ >= 0), several speeds a round."""
     for _ in range(max_rounds):
-        if (hi.speed - lo.speed) <= tolerance * lo.speed:
+        if (hi.speed - lo.speed) <= bracket * lo.speed:
             break
         v_star = lo.speed - lo.sigma * (hi.speed - lo.speed) / (hi.sigma - lo.sigma)
         width = hi.speed - lo.speed
         v_star = min(max(v_star, lo.speed + 0.02 * width), hi.speed - 0.02 * width)
-        d = 0.5 * tolerance * v_star
+        d = 0.5 * bracket * v_star
         speeds = [v_star - d, v_star + d] if workers >= 2 else [v_star]
         speeds += list(np.linspace(lo.speed, hi.speed, workers + 1)[1:-1])[: max(0, workers - 2)]
         valid = [tr for tr in run(speeds) if tr.numerical is None]

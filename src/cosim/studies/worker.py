@@ -60,7 +60,8 @@ def critical_speed_metrics(orch_path: Path, sets: list[str], cs: dict, run_dir: 
     from cosim.studies import critical_speed
 
     res = critical_speed.search(orch_path, cs["min"], cs["max"], points=cs.get("points", 6),
-                                tolerance=cs.get("tolerance", 0.005), workers=cs.get("workers", 1), sets=sets,
+                                bracket=cs.get("bracket", 0.005), tolerance=cs.get("tolerance"),
+                                workers=cs.get("workers", 1), sets=sets,
                                 disturbance=cs.get("disturbance"), signals=cs.get("signals"),
                                 stop_time=cs.get("stop_time"))
     write_json_durably(run_dir / "critical_speed.json", res.to_dict())
