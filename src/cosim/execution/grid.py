@@ -92,7 +92,7 @@ class AdaptiveGrid:
         bp = self.breakpoints
         b = float(bp[np.searchsorted(bp, t + 1e-12 * max(1.0, abs(t)), side="right")]) if t < self.t1 else self.t1
         rest = b - t
-        if rest <= 1.1 * h:
+        if rest <= 1.1 * h and rest <= self.h_max:
             return rest, True
         if rest < 2.0 * h:
             return 0.5 * rest, False

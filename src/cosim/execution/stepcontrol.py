@@ -7,11 +7,14 @@ libcosim's ECCO uses the same form on energy residuals):
 
     h_{n+1} = h_n · clamp(ϑ · ε_n^(−kI − kP) · ε_{n−1}^kP, r_min, r_max)
 
-with kI = 0.3/k, kP = 0.4/k for an estimate that scales as h^k.  A step with ε > 1 is
-rejected and redone with h·max(0.2, ϑ·ε^(−1/k)) where the algorithm can roll the FMUs back;
-after a rejection the step does not grow.  A ratio in the dead band [1, 1.2) keeps the step:
-every change of h leaves a small drift between units that integrate the same motion
-(Kyllingstad 2025, arXiv 2512.13845), so the step changes rarely and gently.
+with kI = 0.3/k, kP = 0.4/k for an estimate that scales as h^k, r ≤ 1.5.  A step with ε > 1
+is rejected and redone with h·max(0.2, ϑ·ε^(−1/k)) where the algorithm can roll the FMUs back;
+after a rejection the step does not grow.  A ratio in the dead band [0.5, 1.5) keeps the
+step: every change of h disturbs the coupling (a change excites the explicit coupling's
+fast parasitic modes for a step or two, which the estimate then sees, and it leaves a drift
+between units that integrate the same motion: Kyllingstad 2025, arXiv 2512.13845), so the
+step changes rarely, and shrinks mostly by rejection.  On the 002 S1 car at 100 m/s the
+band [1, 1.2) rejected 173 of 1468 steps over 1 s, [0.5, 1.5) 30 of 1300.
 """
 from __future__ import annotations
 
@@ -52,8 +55,10 @@ class StepSpec:
 class PIController:
     """The next step from the error of the last ones.  ``k``: the power of h the error scales with."""
 
-    def __init__(self, spec: StepSpec, k: int, safety: float = 0.9, r_min: float = 0.2, r_max: float = 2.0):
+    def __init__(self, spec: StepSpec, k: int, safety: float = 0.9, r_min: float = 0.2, r_max: float = 1.5,
+                 band: tuple[float, float] = (0.5, 1.5)):
         self.spec, self.k, self.safety, self.r_min, self.r_max = spec, k, safety, r_min, r_max
+        self.band_lo, self.band_hi = band
         self.kI, self.kP = 0.3 / k, 0.4 / k
         self.reset()
 
@@ -69,7 +74,7 @@ class PIController:
         r = min(max(gain, self.r_min), self.r_max)
         if self.rejected:
             r = min(r, 1.0)
-        elif 1.0 <= r < 1.2:
+        elif self.band_lo <= r < self.band_hi:
             r = 1.0
         self.prev, self.rejected = err, False
         return self._bounded(h * r)

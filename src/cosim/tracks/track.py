@@ -207,23 +207,34 @@ class TrackSource:
         return sorted({float(t) for item in self.inputs if item.column not in DERIVED_COLUMNS
                        for t in (jumps - self.start - item.offset) / self.speed})
 
+    def _groups(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
+        """The inputs that sample a file's column, by column: (column, input indices, offsets [m],
+        whether each is the rate); made once."""
+        if getattr(self, "_by_column", None) is None:
+            cols: dict[str, list[int]] = {}
+            for k, item in enumerate(self.inputs):
+                if item.column not in DERIVED_COLUMNS and item.column in self.track.columns:
+                    cols.setdefault(item.column, []).append(k)
+            self._by_column = [(c, np.array(ks), np.array([self.inputs[k].offset for k in ks], dtype=float),
+                                np.array([self.inputs[k].quantity != "x" for k in ks])) for c, ks in cols.items()]
+        return self._by_column
+
     def values(self, t: np.ndarray) -> np.ndarray:
         """Array (len(t), n_inputs) of the inputs' values at times ``t`` [s]."""
         t = np.asarray(t, dtype=float)
-        out = np.empty((len(t), len(self.inputs)))
-        for k, item in enumerate(self.inputs):
-            s = self.start + item.offset + self.speed * t
+        out = np.zeros((len(t), len(self.inputs)))
+        for column, ks, offsets, rate in self._groups():  # one lookup per column for all its inputs
+            z, slope = self.track.sample(column, self.start + offsets[None, :] + self.speed * t[:, None])
+            out[:, ks] = np.where(rate[None, :], self.speed * slope, z)
+        for k, item in enumerate(self.inputs):  # the derived columns (an absent column is zero)
             if item.column == "speed":
                 out[:, k] = self.speed if item.quantity == "x" else 0.0
-                continue
-            if item.column == "ay_frame":
+            elif item.column == "ay_frame":
+                s = self.start + item.offset + self.speed * t
                 kappa, dk = self.track.sample("curvature", s)
                 cant, dc = self.track.sample("cant", s)
                 if item.quantity == "x":
                     out[:, k] = self.speed ** 2 * kappa - G_ACC * cant / self.rail_spacing
                 else:
                     out[:, k] = self.speed * (self.speed ** 2 * dk - G_ACC * dc / self.rail_spacing)
-                continue
-            z, slope = self.track.sample(item.column, s)
-            out[:, k] = z if item.quantity == "x" else self.speed * slope
         return out

@@ -182,8 +182,8 @@ class Explicit(Algorithm):
                 xin += W[2] * rows[(r - 2) % 3]
         track_pos, external = system.track_pos, self.grid.external
         if len(track_pos):  # a step that ends on a jump is given the value just before it
-            v = external.values([t + 0.5 * h, t + h * (1.0 - 1e-9) if breakpoint else t + h])
-            xin[track_pos] = np.where(self.track_mid, v[0], v[1])
+            v = external.values([t + 0.5 * h, t + h, t + h * (1.0 - 1e-9)] if breakpoint else [t + 0.5 * h, t + h])
+            xin[track_pos] = np.where(self.track_mid, v[0], v[-1])
         if imp is not None:
             imp.step_inputs_weighted(r, uneven_weights(depth, np.array([0.5 * h]), h0, h1)[:, 0])
         pred = xin.copy()
@@ -193,7 +193,7 @@ class Explicit(Algorithm):
         system.t = t + h
         if len(track_pos):
             e0 = system.table.external0
-            buf[e0:e0 + len(track_pos)] = external.values([t + h])[0]
+            buf[e0:e0 + len(track_pos)] = v[1]
         if tears is not None:
             tears.predict(h / h0 if depth else 0.0)
         system.evaluate(system.ops_step)
