@@ -102,6 +102,7 @@ class EnergyMonitor:
         self.crossed = np.zeros(m)  # energy that crossed [J]
         self.warned: dict[str, tuple[float, float]] = {}
         self.flagged: list[tuple[str, float, float]] = []
+        self._told = 0  # elements flagged when a run by tolerance last asked
         self.on_warning = on_warning if on_warning is not None else \
             (lambda element, t, ratio: warn(element, t, ratio, threshold))
         self.element_names = sorted(set(sp.elements))
@@ -189,6 +190,12 @@ class EnergyMonitor:
         self.after_point(h)
         if n % 10 == 0:
             self.check(t)
+
+    def wants_smaller_step(self) -> bool:
+        """Once after each element it newly flagged: a run by tolerance then takes smaller steps."""
+        new = len(self.flagged) > self._told
+        self._told = len(self.flagged)
+        return new
 
     def finished(self, stats) -> None:
         stats.energy, stats.energy_warnings = self.summary(), self.flagged

@@ -40,7 +40,8 @@ class _FmuEnded(Exception):
 def plan_of(orch, external=None, logging: bool = True) -> _plan.Plan:
     """The orchestration's coupling plan (model descriptions only); ``external``: its track and sources."""
     targets = [it.target for it in external.inputs] if external else []
-    return _plan.build(orch, targets, logging)
+    # a run by tolerance reads every output: its error estimate weighs inputs by the elements' K, C, B
+    return _plan.build(orch, targets, logging or orch.step is not None)
 
 
 class Execution:
@@ -174,6 +175,7 @@ class Execution:
             stats.no_rollback = f"{', '.join(no)} cannot save its state: steps are adapted, never redone"
         measure = [o.point for o in observers if getattr(o, "writes_signals", False) and hasattr(o, "point")]
         watch = [o.point for o in observers if not getattr(o, "writes_signals", False) and hasattr(o, "point")]
+        shrink = [o.wants_smaller_step for o in observers if hasattr(o, "wants_smaller_step")]
         h_floor = spec.min * (1.0 + 1e-9)
         t, h, n = grid.t0, grid.h, 0
         stats.tolerance, stats.h_min, stats.h_max = spec.tolerance, math.inf, 0.0
@@ -200,12 +202,17 @@ class Execution:
             alg.accept(t, at)
             if at:
                 ctrl.reset()
-            buf[table.step], buf[table.step_error] = hs, err
+            buf[table.step], buf[table.step_error] = hs, min(err, DIVERGED)  # (inf: judged by the check)
             stats.count_step(hs, err, alg.worst())
             for f in measure:
                 f(n, t, hs)
             if not buf.dot(buf) < 1e200:
+                self._diverged_note = (f" at the minimum step {spec.min:g} s of the run by tolerance" if rollback
+                                       else " (a run by tolerance that cannot redo steps)")
                 self._check_finite(t, observers)
+            if any(w() for w in shrink):  # the energy monitor saw the coupling create energy: smaller steps
+                ctrl.cap(0.5 * hs)
+                h = min(h, 0.5 * hs)
             if stop.name is not None:
                 self._final_point(t, observers)
                 if stop.name == ENDED_BY_FMU:
@@ -276,4 +283,7 @@ class Execution:
         self._final_point(t, observers)
         what = "non-finite" if not np.isfinite(first[1]) else f"diverging (|value| > {DIVERGED:g})"
         raise SimulationStopped(f"signal {first[0]} became {first[1]:.6g} at t = {t:.6g} s (the first {what} "
-                                f"signal); the run stopped and the log holds everything up to that point")
+                                f"signal{self._diverged_note}); the run stopped and the log holds everything "
+                                f"up to that point")
+
+    _diverged_note = ""  # where a run by tolerance diverged

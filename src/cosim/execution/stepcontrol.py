@@ -60,6 +60,7 @@ class PIController:
         self.spec, self.k, self.safety, self.r_min, self.r_max = spec, k, safety, r_min, r_max
         self.band_lo, self.band_hi = band
         self.kI, self.kP = 0.3 / k, 0.4 / k
+        self.h_max = spec.max
         self.reset()
 
     def reset(self) -> None:
@@ -68,7 +69,11 @@ class PIController:
         self.rejected = False
 
     def accept(self, err: float, h: float) -> float:
-        """The next step after an accepted step of ``h`` with error ``err`` (≤ 1)."""
+        """The next step after an accepted step of ``h`` with error ``err`` (above 1: a step at the minimum,
+        or one that could not be redone)."""
+        if not err <= 1.0:
+            self.prev = None
+            return self.reject(err, h)
         err = max(err, 1e-10)
         gain = self.safety * err ** -(self.kI + self.kP) * (self.prev ** self.kP if self.prev else err ** self.kP)
         r = min(max(gain, self.r_min), self.r_max)
@@ -85,5 +90,9 @@ class PIController:
         self.rejected = True
         return self._bounded(h * r)
 
+    def cap(self, h: float) -> None:
+        """From now on no step above ``h`` [s] (not below the minimum step)."""
+        self.h_max = max(min(self.h_max, h), self.spec.min)
+
     def _bounded(self, h: float) -> float:
-        return min(max(h, self.spec.min), self.spec.max)
+        return min(max(h, self.spec.min), self.h_max)

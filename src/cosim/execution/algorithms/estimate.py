@@ -37,7 +37,6 @@ class CouplingError:
         self.buf, self.tol, self.imp = system.buf, tolerance, imp
         name_of = {s: n for n, s in table.slot.items()}
         names = [name_of[int(s)] for s in system.in_slots]
-        outputs = {f"{i}.{n}" for i, info in system.orch.fmus.items() for n in info.names("output")}
         theta = system.theta
         est = [k for k in range(len(names)) if theta[k] > 0.0 and not exact[k]]
         self.pos = np.array(est, dtype=int)
@@ -47,8 +46,8 @@ class CouplingError:
         for k in est:
             base, last = names[k].rsplit(".", 1)
             c = f"{base}.{COEF.get(last, '?')}"
-            f = next((f"{base}.{q}" for q in ("F", "M") if f"{base}.{q}" in outputs), None)
-            if last in COEF and c in outputs and f is not None:
+            f = next((f"{base}.{q}" for q in ("F", "M") if f"{base}.{q}" in table.slot), None)
+            if last in COEF and c in table.slot and f is not None:  # (read: the plan reads what it needs)
                 coef.append(table.slot[c])
                 scale.append(table.slot[f])
                 kind.append("F" if f.endswith(".F") else "M")
