@@ -32,7 +32,8 @@ def _run_options(args, names) -> dict:
 
 def _cmd_run(args) -> int:
     from cosim.progress import RunLine, on_terminal
-    from cosim.run import RunOptions, simulate, step_control, summary
+    from cosim.review.summary import summary
+    from cosim.run import RunOptions, simulate, step_control
 
     opts = RunOptions(**_run_options(args, RunOptions.fields()),
                       live=(args.host, args.port) if args.live else None)

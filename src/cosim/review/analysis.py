@@ -4,10 +4,52 @@ from __future__ import annotations
 import numpy as np
 
 
-def rms(x) -> float:
-    """Root mean square of samples ``x`` (same unit as x)."""
+def is_uniform(t) -> bool:
+    """Whether the times ``t`` [s] are equally spaced (a fixed-step log; a run by tolerance's is not)."""
+    d = np.diff(np.asarray(t, dtype=float))
+    return d.size == 0 or bool(np.allclose(d, np.median(d), rtol=1e-6, atol=1e-12))
+
+
+def uniform(t, *signals, dt: float | None = None):
+    """(t_u, [x_u, …], dt): the signals on an equally spaced grid, for the methods that need one (filters,
+    spectra, realisation).  A uniform log is returned as it is; a variable-step log is interpolated by
+    cubic splines onto steps of ``dt`` (default: its 10th-percentile step, at most 2e5 points, at most
+    its median step) [s]."""
+    t = np.asarray(t, dtype=float)
+    xs = [np.asarray(x, dtype=float) for x in signals]
+    if is_uniform(t):
+        return t, xs, float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    from scipy.interpolate import CubicSpline
+
+    keep = np.concatenate([[True], np.diff(t) > 0])  # a point logged twice (a stop) once
+    t, xs = t[keep], [x[keep] for x in xs]
+    d = np.diff(t)
+    if dt is None:
+        dt = min(max(float(np.percentile(d, 10)), (t[-1] - t[0]) / 2e5), float(np.median(d)))
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt * (1 + 1e-12))) + 1)
+    return grid, [CubicSpline(t, x)(grid) for x in xs], dt
+
+
+def rms(x, t=None) -> float:
+    """Root mean square of ``x`` (same unit as x): of the samples, or over time (trapezoid) when the
+    times ``t`` [s] are given and not equally spaced."""
     x = np.asarray(x, dtype=float)
-    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+    if not x.size:
+        return float("nan")
+    if t is not None and not is_uniform(t):
+        t = np.asarray(t, dtype=float)
+        x2 = x * x
+        return float(np.sqrt(np.sum(0.5 * (x2[1:] + x2[:-1]) * np.diff(t)) / (t[-1] - t[0])))
+    return float(np.sqrt(np.mean(x * x)))
+
+
+def time_mean(x, t) -> float:
+    """Mean of ``x`` over time (trapezoid; of the samples when ``t`` [s] is equally spaced)."""
+    x = np.asarray(x, dtype=float)
+    if is_uniform(t):
+        return float(np.mean(x))
+    t = np.asarray(t, dtype=float)
+    return float(np.sum(0.5 * (x[1:] + x[:-1]) * np.diff(t)) / (t[-1] - t[0]))
 
 
 def mean_rms(*signals) -> float:
@@ -73,7 +115,7 @@ def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None
           skip: float = 0.25, max_order: int = 40) -> np.ndarray:
     """Oscillatory poles σ + jω [1/s] of a free response, growing or decaying.
 
-    ``signals`` (N, p) on the uniform grid ``t`` [s], each scaled to unit peak; the first
+    ``signals`` (N, p) at the times ``t`` [s] (resampled when not uniform), each scaled to unit peak; the first
     ``skip`` fraction of the record is dropped.  Eigensystem realisation with two Hankel
     sizes; a pole is kept when both agree on it within 1 % and its frequency lies in
     [f_min, f_max] Hz (default f_max: 0.3 × the sample rate).  Sorted by decreasing σ.
@@ -82,6 +124,9 @@ def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None
     Y = np.asarray(signals, dtype=float)
     if Y.ndim == 1:
         Y = Y[:, None]
+    if not is_uniform(t):
+        t, cols, _ = uniform(t, *Y.T)
+        Y = np.column_stack(cols)
     keep = t >= t[0] + skip * (t[-1] - t[0])
     t, Y = t[keep], Y[keep]
     Y = Y / np.maximum(np.abs(Y).max(axis=0), 1e-300)
@@ -97,7 +142,8 @@ def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None
 def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int = 600):
     """Modal frequencies [Hz] and damping ratios from a free or step response.
 
-    ``signals`` (N, p) sampled on the uniform grid ``t`` [s]; each signal's final value
+    ``signals`` (N, p) at the times ``t`` [s] (a variable-step log is resampled: :func:`uniform`); each
+    signal's final value
     (mean of its last 2 %) is removed, so a step response is treated as the free response
     about its new equilibrium.  Eigensystem realisation (ERA) runs at several rates (the
     record decimated by 8 per level with a zero-phase FIR anti-alias filter) so that a
@@ -111,6 +157,9 @@ def identify_modes(t, signals, tol: float = 1e-6, levels: int = 4, window: int =
     Y = np.asarray(signals, dtype=float)
     if Y.ndim == 1:
         Y = Y[:, None]
+    if not is_uniform(t):
+        t, cols, _ = uniform(t, *Y.T)
+        Y = np.column_stack(cols)
     dt = float(np.median(np.diff(t)))
     tail = max(1, len(t) // 50)
     Y = Y - Y[-tail:].mean(axis=0)
@@ -156,6 +205,8 @@ def frf_h1(t, x, y, segment: float | None = None):
     from scipy.signal import coherence, csd, welch
 
     t = np.asarray(t, dtype=float)
+    if not is_uniform(t):
+        t, (x, y), _ = uniform(t, x, y)
     fs = 1.0 / float(np.median(np.diff(t)))
     if segment is None:
         kw = dict(fs=fs, nperseg=len(t), window="boxcar", detrend=False)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.review import metrics
+from cosim.review import analysis, metrics
 from cosim.errors import CosimError
 
 # name: (number of signals (None: any), unit ('=' the signal's own), description)
@@ -82,14 +82,6 @@ def needed_signals(specs_text=None) -> list[str]:
     return sorted({s for _, s in DEFAULTS})
 
 
-def _uniform(t: np.ndarray, x: np.ndarray):
-    dt = float(np.median(np.diff(t)))
-    if np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12):
-        return x, dt
-    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
-    return np.interp(grid, t, x), dt
-
-
 def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
     """Value of one metric on a :class:`cosim.logs.LogData`: {metric, signals, value, unit}."""
     t = data.time
@@ -103,15 +95,15 @@ def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
             raise CosimError(f"metric {spec.text!r}: signal {s!r} is not in the log")
         else:
             arrays.append(data[s])
-    xs, dt = zip(*(_uniform(t, x) for x in arrays))
-    dt, fs = dt[0], 1.0 / dt[0]
+    tu, xs, dt = analysis.uniform(t, *arrays)  # for the filters and windows; a variable-step log resampled
+    fs = 1.0 / dt
     p = spec.params
     try:
         n = spec.name
         if n in ("rms", "j1"):
-            v = float(np.sqrt(np.mean(xs[0] ** 2)))
+            v = analysis.rms(arrays[0], t)  # over time: exact on a variable-step log
         elif n == "peak":
-            v = float(np.max(np.abs(xs[0])))
+            v = analysis.peak(arrays[0])
         elif n in ("iso2631_wk", "iso2631_wd", "wb_rms"):
             v = metrics.weighted_rms(xs[0], fs, {"iso2631_wk": "Wk", "iso2631_wd": "Wd", "wb_rms": "Wb"}[n])
         elif n == "n_mv":
@@ -119,19 +111,17 @@ def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
         elif n == "sperling_wz":
             v = metrics.sperling_wz(xs[0], fs, p.get("direction", "vertical"))
         elif n == "dynamic_tyre_load":
-            v = metrics.dynamic_tyre_load(xs[0], p.get("static", 0.0))
+            v = analysis.rms(arrays[0] - p.get("static", 0.0), t)  # metrics.dynamic_tyre_load over time
         elif n == "working_space_peak":
-            v = metrics.working_space(xs[0])["peak"]
+            v = metrics.working_space(arrays[0])["peak"]
         elif n == "working_space_rms":
-            v = metrics.working_space(xs[0])["rms"]
+            v = analysis.rms(arrays[0], t)
         elif n == "settling_time":
-            tu = t[0] + dt * np.arange(xs[0].size)
-            v = metrics.settling_time(tu, xs[0], p.get("final"))
+            v = metrics.settling_time(t, arrays[0], p.get("final"))
         elif n == "h2_step":
             if "step" not in p:
                 raise CosimError(f"metric {spec.text!r}: give the input step's height, e.g. @step=0.01 [m]")
-            tu = t[0] + dt * np.arange(xs[0].size)
-            v = metrics.h2_norm_from_step(tu, xs[0], p["step"])
+            v = metrics.h2_norm_from_step(t, arrays[0], p["step"])  # a trapezoid over the log's own times
         elif n in ("sum_y", "sum_y_ratio"):
             if "axle_load" not in p:
                 raise CosimError(f"metric {spec.text!r}: give the static axle load, e.g. @axle_load=96000 [N]")
@@ -141,7 +131,7 @@ def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
             r = metrics.sum_y(xs, dt, speed, p["axle_load"])
             v = r["peak"] if n == "sum_y" else r["ratio"]
         elif n == "wear_number":
-            v = float(np.mean(metrics.wear_number(*xs)))
+            v = analysis.time_mean(metrics.wear_number(*arrays), t)
         else:  # pragma: no cover - METRICS and this switch list the same names
             raise CosimError(f"metric {spec.text!r} has no implementation")
     except ValueError as e:

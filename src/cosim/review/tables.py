@@ -15,7 +15,7 @@ def stats_table(path, signals=None) -> list[dict]:
     rows = []
     for name, x in data.signals.items():
         rows.append({"signal": name, "min": float(np.min(x)) if x.size else None,
-                     "max": float(np.max(x)) if x.size else None, "rms": analysis.rms(x), "samples": int(x.size)})
+                     "max": float(np.max(x)) if x.size else None, "rms": analysis.rms(x, data.time), "samples": int(x.size)})
     return rows, data
 
 
@@ -25,7 +25,7 @@ def review(path, as_json: bool = False, signals=None, j1_signal: str = "body.top
     t = data.time
     metrics = {}
     if j1_signal in data.signals:
-        metrics["J1"] = {"value": analysis.j1(data[j1_signal]), "unit": "m/s2", "signal": j1_signal}
+        metrics["J1"] = {"value": analysis.rms(data[j1_signal], t), "unit": "m/s2", "signal": j1_signal}
     status = data.status
     head = {"log": str(path), "complete": data.complete, "status": status.reason if status else "",
             "last_time": status.last_time if status else None, "messages": int(t.size),

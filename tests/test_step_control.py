@@ -1,0 +1,219 @@
+"""Runs by tolerance (cosim.execution.stepcontrol): error-controlled communication steps, against the
+monolithic models of the same equations (tests/reference.py) and the runs' own invariants."""
+import json
+
+import numpy as np
+import pytest
+
+import reference as ref
+from conftest import ORCH, cosim_cli
+from cosim.errors import SimulationStopped
+from cosim.execution.stepcontrol import DEFAULT_TOLERANCE
+from cosim.logs import read
+from cosim.review import analysis
+from cosim.run import simulate
+from cosim.tracks import road
+
+
+def quarter_car(b: float):
+    """The 001 quarter car (passive S1 for b = 0, else S2 with inerter b [kg]) and its parameters."""
+    raw = json.loads((ORCH / "quarter_car_passive.json").read_text())
+    p = {i: s["parameters"] for i, s in raw["instances"].items()}
+    sets = [f"strut.b={b}", f"strut.network={'S2' if b else 'S1'}"]
+    return raw, sets, (p["body"]["m"], p["wheel"]["m"], p["strut"]["k"], p["strut"]["c"], b, p["tyre"]["k"])
+
+
+def time_rms(t, x):
+    x2 = np.asarray(x) ** 2
+    return np.sqrt(np.sum(0.5 * (x2[1:] + x2[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+
+
+@pytest.mark.parametrize("b", [0.0, 6.0, 320.0])
+def test_quarter_cars_of_001_by_tolerance_match_the_monolithic_model_in_a_third_of_the_steps(b, tmp_path,
+                                                                                              built_fmus):
+    """The step road at the default tolerance: RMS body acceleration (over time: the steps are uneven)
+    within 0.5 % of the monolithic model, in at most a third of the 5000 steps of fixed 1 ms."""
+    _, sets, p = quarter_car(b)
+    res = simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "q.mcap", sets=sets,
+                   tolerance=DEFAULT_TOLERANCE)
+    log = read(res.log_path)
+    t_ref = np.linspace(0.0, 5.0, 200001)
+    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
+    err = abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(t_ref, acc_ref) - 1.0)
+    assert err < 0.005, f"RMS body acceleration off by {100 * err:.3f} %"
+    assert res.stats.steps <= 5000 / 3
+    assert log.time[-1] == 5.0 and np.all(np.diff(log.time) > 0)
+    h = log["master.h"][1:]
+    assert np.allclose(np.diff(log.time), h)  # every accepted step is logged, with its length
+    assert h.max() / h.min() > 100  # small at the step, large once nothing moves fast
+
+
+def test_changing_the_step_often_leaves_no_drift_between_the_strut_and_the_bodies(tmp_path, built_fmus):
+    """Kyllingstad (arXiv 2512.13845): units integrating the same relative motion drift apart when h
+    changes.  The series-inerter strut takes its terminals' x, v, a, so over hundreds of step changes its
+    deflection is the bodies' positions' difference, and its peak the monolithic model's."""
+    raw = json.loads((ORCH / "quarter_car_series_inerter.json").read_text())
+    p = {i: s["parameters"] for i, s in raw["instances"].items()}
+    res = simulate(ORCH / "quarter_car_series_inerter.json", output=tmp_path / "s.mcap", tolerance=1e-3)
+    log = read(res.log_path)
+    changes = int(np.sum(np.abs(np.diff(log["master.h"][1:])) > 1e-12))
+    assert changes >= 50, changes
+    defl = log["strut.deflection"]
+    np.testing.assert_allclose(defl, log["body.bottom.z.x"] - log["wheel.top.z.x"], rtol=0, atol=1e-12)
+    t_ref = np.linspace(0.0, float(raw["stop_time"]), 100001)
+    _, defl_ref = ref.series(p["body"]["m"], p["wheel"]["m"], p["strut"]["k"], p["strut"]["c"], p["strut"]["b"],
+                             p["tyre"]["k"], 0.1, t_ref)
+    assert abs(np.max(np.abs(defl)) / np.max(np.abs(defl_ref)) - 1.0) < 0.005
+    assert abs(defl[-1] - defl_ref[-1]) < 1e-3 * np.max(np.abs(defl_ref))
+
+
+def test_a_road_step_is_a_step_boundary(tmp_path, built_fmus):
+    """A step 10 m down the road (t = 0.5 s at 20 m/s): a communication point lands on it, the tyre is not
+    given the new height before it, and the response is the monolithic model's, delayed."""
+    raw, sets, p = quarter_car(0.0)
+    track = road.step(0.1, at=10.0, length=500.0).write(tmp_path / "step10.csv")
+    raw["track"]["file"] = str(track)
+    path = tmp_path / "q.json"
+    path.write_text(json.dumps(raw))
+    log = read(simulate(path, output=tmp_path / "q.mcap", tolerance=DEFAULT_TOLERANCE).log_path)
+    t = log.time
+    assert 0.5 in t
+    before = t <= 0.5
+    assert np.all(log["tyre.top.z.F"][before] == log["tyre.top.z.F"][0])  # nothing moved before the step
+    t_ref = np.linspace(0.0, 4.5, 180001)
+    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
+    after = t >= 0.5
+    err = abs(time_rms(t[after], log["body.top.z.a"][after]) / time_rms(t_ref, acc_ref) - 1.0)
+    assert err < 0.005, f"{100 * err:.3f} %"
+
+
+def test_a_rejected_step_is_redone_from_exactly_the_state_it_started_from(built_fmus):
+    """save, step, restore, step again: the second attempt gives every signal bit for bit."""
+    from cosim import orchestration
+    from cosim.execution import Execution
+    from cosim.run import instantiate, track_source
+    from cosim.coupling.sources import ExternalInputs, TimeSource
+
+    orch = orchestration.load(ORCH / "quarter_car_parallel_inerter.json", tolerance=1e-3)
+    instances = instantiate(orch)
+    try:
+        ex = Execution(orch, instances, ExternalInputs(track_source(orch), TimeSource(orch.source_inputs)))
+        alg, buf = ex.algorithm, ex.system.buf
+        alg.initialise()
+        for k in range(5):  # some history first
+            alg.try_step(k * 1e-3, 1e-3, False)
+            alg.accept((k + 1) * 1e-3, False)
+        start = buf.copy()
+        saved = alg.save()
+        e1 = alg.try_step(5e-3, 4e-3, False)
+        first = buf.copy()
+        alg.restore(saved)
+        np.testing.assert_array_equal(buf, start)
+        e2 = alg.try_step(5e-3, 4e-3, False)
+        alg.discard(saved)
+        np.testing.assert_array_equal(buf, first)
+        assert e1 == e2 and not np.array_equal(first, start)
+    finally:
+        for f in instances.values():
+            f.abandon()
+
+
+def test_002_s1_by_tolerance_completes_where_its_fixed_4_ms_diverges(tmp_path, built_fmus):
+    """100 m/s, the leading wheelset displaced 3 mm: fixed 4 ms runs away; by tolerance from a first and
+    largest step of 8 ms every wheelset's lateral peak is within 1 % of the monolithic 31-DOF model."""
+    from cosim.vehicles import rail as vehicles
+
+    orch = vehicles.train_002(cars=1, layout="S1", speed=100.0, stop_time=3.0)
+    orch["log"] = {"signals": ["*.cog.*"]}
+    path = tmp_path / "s1.json"
+    path.write_text(json.dumps(orch))
+    with pytest.raises(SimulationStopped):
+        simulate(path, log=False, sets=["ws1.y0=0.003"], step_size=0.004)
+    res = simulate(path, output=tmp_path / "s1.mcap", sets=["ws1.y0=0.003"], tolerance=DEFAULT_TOLERANCE,
+                   step_size=0.008, max_step=0.008)
+    log = read(res.log_path)
+    veh = ref.rail_vehicle_from_orchestration(orch)
+    t_ref = np.arange(0.0, 3.0 + 1e-9, 2.5e-4)
+    q = veh.response(100.0, {("ws1", "y"): 0.003}, t_ref)
+    for w in ("ws1", "ws2", "ws3", "ws4"):
+        got, want = np.max(np.abs(log[f"{w}.cog.y.x"])), np.max(np.abs(q[:, veh.index[(w, "y")]]))
+        assert abs(got / want - 1.0) < 0.01, w
+    assert not res.stats.energy_warnings
+
+
+def test_a_run_by_tolerance_says_what_the_controller_did(tmp_path, built_fmus):
+    out = tmp_path / "q.mcap"
+    r = cosim_cli("run", ORCH / "quarter_car_passive.json", "--tolerance", "1e-3", "--stop-time", "1",
+                  "-o", out, "--json")
+    assert r.returncode == 0, r.stderr
+    sc = json.loads(r.stdout)["step_control"]
+    log = read(out)
+    assert sc["steps"] == len(log.time) - 1 and sc["tolerance"] == 1e-3
+    assert sc["h_min_s"] == pytest.approx(log["master.h"][1:].min())
+    assert sc["max_error"] == pytest.approx(log["master.step_error"][1:].max())
+    assert json.loads(log.metadata["run"]["step_control"])["rejected"] == sc["rejected"]
+    r = cosim_cli("run", ORCH / "quarter_car_passive.json", "--tolerance", "1e-3", "--stop-time", "1", "--no-log")
+    assert "step control: tolerance 0.001" in r.stdout
+
+
+def test_an_algorithm_without_an_error_estimate_refuses_a_tolerance_in_one_line(tmp_path, built_fmus):
+    out = tmp_path / "x.mcap"
+    r = cosim_cli("run", ORCH / "quarter_car_passive.json", "--algorithm", "implicit", "--tolerance", "1e-3",
+                  "-o", out)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "step.tolerance" in r.stderr and "does not estimate its step error" in r.stderr
+    assert not out.exists()
+
+
+def test_a_bad_step_object_is_one_line_naming_its_key(tmp_path, built_fmus):
+    raw = json.loads((ORCH / "quarter_car_passive.json").read_text())
+    del raw["step_size"]
+    for step, key in (({"tolerance": 1e-3, "min": 0.1, "max": 0.01}, "step.min"),
+                      ({"tolerance": -1}, "step.tolerance"), ({"tolerance": 1e-3, "initial": 1.0}, "step.initial"),
+                      ({"tolerance": 1e-3, "h": 1}, "step")):
+        raw["step"] = step
+        p = tmp_path / "o.json"
+        p.write_text(json.dumps(raw))
+        r = cosim_cli("run", p, "--no-log")
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert key in r.stderr, (key, r.stderr)
+    del raw["step"]
+    p.write_text(json.dumps(raw))
+    r = cosim_cli("run", p, "--no-log")
+    assert r.returncode == 2 and "expected step_size" in r.stderr
+
+
+def test_an_fmu_that_cannot_vary_its_step_pins_the_run_to_fixed_steps(tmp_path, c_fmu_files, built_fmus):
+    from test_c_fmus import orchestration
+
+    p = orchestration(tmp_path, c_fmu_files, "auto")
+    r = cosim_cli("run", p, "--tolerance", "1e-3", "-o", tmp_path / "pinned.mcap")
+    assert r.returncode == 0, r.stderr
+    assert "tolerance ignored: lag cannot change its step size" in r.stdout
+    log = read(tmp_path / "pinned.mcap")
+    assert np.allclose(np.diff(log.time), 1e-3)
+
+
+def test_review_metrics_of_a_variable_step_log_match_a_fixed_grid_log_of_the_same_run(tmp_path, built_fmus):
+    """Every metric over time (RMS, weighted RMS, settling, H2 from the step, modes, FRF) on the uneven log
+    of a tight tolerance and on a fine fixed grid: within 0.5 %."""
+    from cosim.review import logmetrics
+
+    logs = {}
+    for name, kw in (("fixed", dict(step_size=2.5e-4)), ("tol", dict(tolerance=1e-4))):
+        logs[name] = read(simulate(ORCH / "quarter_car_passive.json", output=tmp_path / f"{name}.mcap", **kw).log_path)
+    assert not analysis.is_uniform(logs["tol"].time) and analysis.is_uniform(logs["fixed"].time)
+    specs = ["rms:body.top.z.a", "iso2631_wk:body.top.z.a", "peak:strut.deflection",
+             "working_space_rms:strut.deflection", "settling_time:body.top.z.x", "h2_step:body.top.z.a@step=0.1",
+             "dynamic_tyre_load:tyre.load"]
+    for spec in specs:
+        a, b = (logmetrics.evaluate(logmetrics.parse(spec), logs[k])["value"] for k in ("fixed", "tol"))
+        assert b == pytest.approx(a, rel=0.005), spec
+    modes = {k: analysis.identify_modes(d.time, np.column_stack([d["body.top.z.v"], d["wheel.top.z.v"]]))
+             for k, d in logs.items()}
+    for m in modes["fixed"]:
+        near = min(modes["tol"], key=lambda q: abs(q["frequency_hz"] - m["frequency_hz"]))
+        assert near["frequency_hz"] == pytest.approx(m["frequency_hz"], rel=0.005)
+        assert near["damping_ratio"] == pytest.approx(m["damping_ratio"], rel=0.005)
+    sigma = {k: analysis.poles(d.time, d["body.top.z.v"])[0].real for k, d in logs.items()}
+    assert sigma["tol"] == pytest.approx(sigma["fixed"], rel=0.005)
