@@ -19,6 +19,7 @@ and names it.
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -26,7 +27,8 @@ import numpy as np
 from cosim.coupling import acceleration
 from cosim.errors import CosimError, SimulationStopped
 from cosim.execution.algorithms.base import Algorithm
-from cosim.execution.algorithms.prediction import extrapolation_weights
+from cosim.execution.algorithms.estimate import CouplingError
+from cosim.execution.algorithms.prediction import extrapolation_weights, uneven_weights
 
 
 class Implicit(Algorithm):
@@ -70,17 +72,80 @@ class Implicit(Algorithm):
         self._steps = [(s.comp, s.set_values, s.do_step, s.set_binding) for s in system.steps]
         self.iterations, self.max_res = 0, 0.0
 
+    adaptive = True  # runs by tolerance: see try_step
+    error_order = 2  # the step's inputs are linear in time: they miss a curved input by O(h²)
+
     def initialise(self) -> int:
         system, grid = self.system, self.grid
         ntr = len(system.track_pos)
-        iterations = system.start_point(grid.track_at[0] if ntr else None)
+        track0 = (grid.external.values([grid.t0])[0] if grid.adaptive else grid.track_at[0]) if ntr else None
+        iterations = system.start_point(track0)
         self.hist = [self._iface_values() for _ in range(3)]
         self.accept_scale(self.hist[0])
         self.w = extrapolation_weights(min(self.order, 2), np.ones(len(self.iface)))
         self._w_frac = 1.0
         system.buf[system.table.residual] = 0.0
         system.buf[system.table.iterations] = 0.0
+        if grid.adaptive:
+            self.times, self.depth = [grid.t0] * 3, 0  # t_n, t_{n-1}, t_{n-2} [s]; usable earlier points
+            self.u_prev = None  # every step input at t_{n-1}
+            exact = np.zeros(len(system.in_slots), dtype=bool)
+            exact[system.track_pos] = True
+            self.estimate = CouplingError(system, None, exact, self.orch.step.tolerance)
+            self.last = (0.0, -1)
         return iterations
+
+    # -- steps of varying length (a run by tolerance) ----------------------------------------
+    def try_step(self, t: float, h: float, breakpoint: bool) -> float:
+        """The converged step's error: its inputs, linear in time over the step, against a linear
+        prediction from the last two points (a predictor–corrector estimate of their curvature)."""
+        system, buf, hist = self.system, self.system.buf, self.hist
+        depth = min(self.depth, self.order, 2)
+        h0, h1 = self.times[0] - self.times[1], self.times[1] - self.times[2]
+        w = uneven_weights(depth, np.full(len(self.iface), h), h0, h1)
+        u_n = buf[system.in_slots].copy()
+        x0 = w[0] * hist[0] + w[1] * hist[1] + w[2] * hist[2]
+        known = None
+        if len(system.track_pos):  # a step that ends on a jump is given the value just before it
+            end = t + h * (1.0 - 1e-9) if breakpoint else t + h
+            mid = system.theta[system.track_pos] < 1.0
+            v = self.grid.external.values([t + 0.5 * h, end, t + h])
+            known = (np.where(mid, v[0], v[1]), v[2])
+        its = self._advance(t, h, u_n, x0, known=known)
+        self.iterations += its
+        buf[system.table.residual] = self._last_res
+        buf[system.table.iterations] = its
+        self.max_res = max(self.max_res, self._last_res)
+        lin = uneven_weights(1 if self.depth and self.u_prev is not None else 0, system.theta * h, h0, h1)
+        pred = lin[0] * u_n + (lin[1] * self.u_prev if self.depth and self.u_prev is not None else 0.0)
+        self._u_n = u_n
+        self.last = self.estimate.error(pred, u_n, self.u_prev if self.depth else None, h0, h, None)
+        return self.last[0]
+
+    def worst(self) -> str:
+        k = self.last[1]
+        return self.estimate.names[k] if k >= 0 else ""
+
+    def accept(self, t: float, breakpoint: bool) -> None:
+        self.hist = [self._iface_values(), self.hist[0], self.hist[1]]
+        self.accept_scale(self.hist[0])
+        self.u_prev = self._u_n
+        self.times = [t, self.times[0], self.times[1]]
+        self.depth = 0 if breakpoint else min(self.depth + 1, 2)
+        self.estimate.update_scale()
+
+    def save(self):
+        return (self._save(), self.system.buf.copy(), self.system.t, copy.deepcopy(self.accel), self.iterations,
+                self.max_res)
+
+    def restore(self, saved) -> None:
+        states, buf, t, accel, self.iterations, self.max_res = saved
+        self._restore(states)
+        self.system.buf[:] = buf
+        self.system.t, self.accel = t, copy.deepcopy(accel)
+
+    def discard(self, saved) -> None:
+        self._free(saved[0])
 
     def step(self, n: int, t: float, h: float) -> bool:
         system, grid, buf, hist = self.system, self.grid, self.system.buf, self.hist
