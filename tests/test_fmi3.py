@@ -170,6 +170,22 @@ def test_quarter_car_with_an_fmi3_tyre_matches_the_all_fmi2_run(algorithm, tmp_p
     assert np.max(np.abs(logs[1]["body.top.z.a"])) > 5.0  # the step excited the car
 
 
+@pytest.mark.parametrize("algorithm", ["auto", "implicit"])
+def test_quarter_car_with_an_fmi3_tyre_by_tolerance_agrees_with_a_fine_fixed_step_run(algorithm, tmp_path, c3,
+                                                                                     built_fmus):
+    """FMI 3.0 tyre, FMI 2.0 bodies and strut, steps by tolerance 1e-3: RMS body acceleration and peak
+    tyre force (over time) within 0.1 % of the same system at fixed 0.25 ms."""
+    from cosim.review.analysis import rms
+
+    p = quarter_car(tmp_path, c3["tyre"], algorithm)
+    fine = read(simulate(p, output=tmp_path / "fine.mcap", step_size=2.5e-4).log_path)
+    res = simulate(p, output=tmp_path / "tol.mcap", tolerance=1e-3)
+    tol = read(res.log_path)
+    assert res.stats.steps < 1.5 / 2.5e-4 / 3 and not np.allclose(np.diff(tol.time), np.diff(tol.time)[0])
+    assert rms(tol["body.top.z.a"], tol.time) == pytest.approx(rms(fine["body.top.z.a"]), rel=1e-3)
+    assert np.max(np.abs(tol["tyre.top.z.F"])) == pytest.approx(np.max(np.abs(fine["tyre.top.z.F"])), rel=1e-3)
+
+
 def test_mixed_system_round_trips_through_ssp(tmp_path, c3, built_fmus):
     p = quarter_car(tmp_path, c3["tyre"], "gauss-seidel")
     ssp = tmp_path / "qc.ssp"

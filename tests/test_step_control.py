@@ -165,13 +165,37 @@ def test_a_run_by_tolerance_says_what_the_controller_did(tmp_path, built_fmus):
     assert "step control: tolerance 0.001" in r.stdout
 
 
-def test_an_algorithm_without_an_error_estimate_refuses_a_tolerance_in_one_line(tmp_path, built_fmus):
-    out = tmp_path / "x.mcap"
-    r = cosim_cli("run", ORCH / "quarter_car_passive.json", "--algorithm", "implicit", "--tolerance", "1e-3",
-                  "-o", out)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert "step.tolerance" in r.stderr and "does not estimate its step error" in r.stderr
-    assert not out.exists()
+def test_an_algorithm_without_an_error_estimate_refuses_a_tolerance_in_one_line(tmp_path, monkeypatch,
+                                                                                  built_fmus):
+    from cosim.errors import CosimError
+    from cosim.execution import algorithms
+    from cosim.execution.algorithms.explicit import Jacobi
+
+    class Blind(Jacobi):  # a plugin that does not estimate its step error
+        name, adaptive = "test-blind", False
+
+    monkeypatch.setitem(algorithms._REGISTRY, Blind.name, Blind)
+    with pytest.raises(CosimError) as e:
+        simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "x.mcap", algorithm="test-blind",
+                 tolerance=1e-3)
+    assert "step.tolerance" in str(e.value) and "does not estimate its step error" in str(e.value)
+    assert "implicit" in str(e.value)  # the algorithms that do are named
+    assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "implicit"])
+def test_every_builtin_algorithm_runs_by_tolerance(algorithm, tmp_path, built_fmus):
+    """The 001 quarter car with b = 6 kg (jacobi is stable with its inerter loop for this b): RMS body
+    acceleration within 0.5 % of the monolithic model."""
+    _, sets, p = quarter_car(6.0)
+    res = simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "q.mcap", sets=sets, algorithm=algorithm,
+                   tolerance=DEFAULT_TOLERANCE)
+    log = read(res.log_path)
+    t_ref = np.linspace(0.0, 5.0, 200001)
+    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
+    err = abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(t_ref, acc_ref) - 1.0)
+    assert err < 0.005, f"{algorithm}: {100 * err:.3f} %"
+    assert res.stats.steps < 5000
 
 
 def test_a_bad_step_object_is_one_line_naming_its_key(tmp_path, built_fmus):
