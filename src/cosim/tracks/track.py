@@ -66,12 +66,21 @@ class Track:
             if self.ideal or column in OPTIONAL_COLUMNS:
                 return np.zeros_like(s), np.zeros_like(s)  # absent geometry column: straight, level
         d, z = self.distance, self.columns[column]
+        slopes = self.slopes(column)
         i = np.clip(np.searchsorted(d, s, side="right") - 1, 0, len(d) - 2)
-        ds = d[i + 1] - d[i]
-        slope = np.where(ds > 0, (z[i + 1] - z[i]) / np.where(ds > 0, ds, 1.0), 0.0)
+        slope = slopes[i]
         at_end = s >= d[-1]
         value = np.where(at_end, z[-1], z[i] + slope * (s - d[i]))
         return value, np.where(at_end, 0.0, slope)
+
+    def slopes(self, column: str) -> np.ndarray:
+        """d/ds of ``column`` on each segment between rows (0 on a jump: a distance listed twice); made once."""
+        cache = self.__dict__.setdefault("_slopes", {})
+        if column not in cache:
+            d, z = self.distance, self.columns[column]
+            ds = np.diff(d)
+            cache[column] = np.where(ds > 0, np.diff(z) / np.where(ds > 0, ds, 1.0), 0.0)
+        return cache[column]
 
     def write(self, path, description: str = "", generator: dict | None = None) -> Path:
         path = Path(path)

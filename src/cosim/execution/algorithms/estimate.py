@@ -77,8 +77,12 @@ class CouplingError:
         self.g = (rows[keep], imp.p.g_coef[keep], np.flatnonzero(keep))
 
     def update_scale(self) -> None:
-        """After an accepted point: the largest magnitude of every scale signal so far."""
+        """After an accepted point: the largest magnitude of every scale signal so far, floored at FLOOR
+        of the largest of its kind; the next steps' errors are measured against tol times it."""
         np.maximum(self.smax, np.abs(self.buf[self.scale_slots]), out=self.smax)
+        kmax = np.zeros(self.n_kinds)
+        np.maximum.at(kmax, self.kind, self.smax)
+        self.allowed = self.tol * np.maximum(self.smax, FLOOR * kmax[self.kind])
 
     def error(self, pred: np.ndarray, u0: np.ndarray, u_prev: np.ndarray | None, h0: float, h: float,
               motion: tuple | None) -> tuple[float, int]:
@@ -107,9 +111,6 @@ class CouplingError:
             m_mid = l_0 * m_n + l_1 * m1 + l_m * m_prev if u_prev is not None else 0.5 * (m_n + m1)
             e = e - np.bincount(rows, buf[coef] * (m_mid - m_n), minlength=len(e))
         e = np.where(self.has_coef, e * buf[np.maximum(self.coef, 0)], e)
-        kmax = np.zeros(self.n_kinds)
-        np.maximum.at(kmax, self.kind, self.smax)
-        scale = np.maximum(self.smax, FLOOR * kmax[self.kind])
-        r = np.abs(e) / (self.tol * scale)
+        r = np.abs(e) / self.allowed
         worst = int(np.argmax(r))
         return float(r[worst]), worst

@@ -29,7 +29,7 @@ from cosim.coupling.energy import EnergyMonitor
 from cosim.coupling.impedance import ImpedanceCoupling
 from cosim.execution.algorithms.base import Algorithm
 from cosim.execution.algorithms.estimate import CouplingError
-from cosim.execution.algorithms.prediction import InputPredictor, extrapolation_weights, uneven_weights
+from cosim.execution.algorithms.prediction import InputPredictor, UnevenWeights, extrapolation_weights
 from cosim.execution.algorithms.tears import Tears
 
 
@@ -166,6 +166,7 @@ class Explicit(Algorithm):
         self.estimate = CouplingError(system, self.imp, exact, self.orch.step.tolerance)
         self.track_mid = system.theta[system.track_pos] < 1.0
         self.last = (0.0, -1)
+        self._w_inputs, self._w_mid = UnevenWeights(system.theta), UnevenWeights(np.array([0.5]))
 
     def try_step(self, t: float, h: float, breakpoint: bool) -> float:
         system, buf, xin = self.system, self.system.buf, self.system.xin
@@ -174,7 +175,7 @@ class Explicit(Algorithm):
         u0[:] = buf[system.in_slots]
         depth = min(self.depth, self.order)
         h0, h1 = self.times[0] - self.times[1], self.times[1] - self.times[2]
-        W = uneven_weights(depth, system.theta * h, h0, h1)
+        W = self._w_inputs(depth, h, h0, h1)
         np.multiply(W[0], u0, out=xin)
         if depth:
             xin += W[1] * rows[(r - 1) % 3]
@@ -185,7 +186,7 @@ class Explicit(Algorithm):
             v = external.values([t + 0.5 * h, t + h, t + h * (1.0 - 1e-9)] if breakpoint else [t + 0.5 * h, t + h])
             xin[track_pos] = np.where(self.track_mid, v[0], v[-1])
         if imp is not None:
-            imp.step_inputs_weighted(r, uneven_weights(depth, np.array([0.5 * h]), h0, h1)[:, 0])
+            imp.step_inputs_weighted(r, self._w_mid(depth, h, h0, h1)[:, 0])
         pred = xin.copy()
         if self.monitor is not None:
             self.monitor.before_step(h)

@@ -17,6 +17,20 @@ def extrapolation_weights(order: int, th: np.ndarray) -> np.ndarray:
     return w
 
 
+class UnevenWeights:
+    """:func:`uneven_weights` for fixed use points θ (per input), kept while h, h0, h1 stay: a step
+    controller changes h rarely."""
+
+    def __init__(self, theta: np.ndarray):
+        self.theta, self.key, self.w = theta, None, None
+
+    def __call__(self, order: int, h: float, h0: float, h1: float) -> np.ndarray:
+        key = (order, h, h0, h1) if order else (0,)
+        if key != self.key:
+            self.key, self.w = key, uneven_weights(order, self.theta * h, h0, h1)
+        return self.w
+
+
 def uneven_weights(order: int, s: np.ndarray, h0: float, h1: float) -> np.ndarray:
     """Weights (3, n) on the values at t_n, t_{n-1} = t_n − h0, t_{n-2} = t_{n-1} − h1 giving the
     value at t_n + s (s [s] per input): the Newton form on an uneven history."""
