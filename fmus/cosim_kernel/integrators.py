@@ -24,11 +24,23 @@ class LinearStep:
     ``set(M, C, K, h)`` computes the step's matrices ``phi``, ``gam`` (a matrix exponential):
     (q, q')_end = phi·(q, q') + gam·g; ``folded`` folds a body's own K, C into them.  Callers recompute only when M, C, K or h change."""
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, cache: int = 8):
         self.n = n
         self.h = None
+        self._cache: dict = {}  # (h, M, C, K) -> (phi, gam), newest last: a step controller returns to its steps
+        self._cache_size = cache
 
     def set(self, M, C, K, h: float) -> None:
+        key = (h, M.tobytes(), C.tobytes(), K.tobytes())
+        hit = self._cache.pop(key, None)
+        if hit is None:
+            hit = self._exact(M, C, K, h)
+        self._cache[key] = hit
+        if len(self._cache) > self._cache_size:
+            del self._cache[next(iter(self._cache))]
+        self.phi, self.gam, self.h = hit[0], hit[1], h
+
+    def _exact(self, M, C, K, h: float):
         n = self.n
         Mi = np.linalg.inv(M)
         X = np.zeros((3 * n, 3 * n))
@@ -39,7 +51,7 @@ class LinearStep:
         from scipy.linalg import expm  # here, not at import: scipy.linalg costs an FMU ~0.2 s to load
 
         E = expm(X * h)
-        self.phi, self.gam, self.h = E[:2 * n, :2 * n], E[:2 * n, 2 * n:], h
+        return E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
 
     def folded(self, K, C, G) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) with (q, q')_end = A·(q, q') + B·f when g = G·f + K·q + C·q' (after ``set``): a body

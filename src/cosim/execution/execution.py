@@ -178,6 +178,7 @@ class Execution:
         shrink = [o.wants_smaller_step for o in observers if hasattr(o, "wants_smaller_step")]
         h_floor = spec.min * (1.0 + 1e-9)
         t, h, n = grid.t0, grid.h, 0
+        retry = None  # (t, error) of the step just rejected
         stats.tolerance, stats.h_min, stats.h_max = spec.tolerance, math.inf, 0.0
         while t < grid.t1:
             hs, at = grid.next_step(t, h)
@@ -185,15 +186,20 @@ class Execution:
             err = alg.try_step(t, hs, at)
             if not buf.dot(buf) < 1e200:  # a run-away or non-finite signal: the step was too long
                 err = math.inf
-            if not err <= 1.0 and hs > h_floor:
+            # a retry whose error did not fall with its step: the error is the history's (the transient a
+            # change of h excites), not this step's, and a smaller step would only excite it again
+            stuck = retry is not None and retry[0] == t and err >= 0.5 * retry[1]
+            if not err <= 1.0 and hs > h_floor and not stuck:
                 h = ctrl.reject(err, hs)
                 if saved is not None:
                     alg.restore(saved)
                     alg.discard(saved)
                     stats.rejected += 1
+                    retry = (t, err)
                     continue
             else:
-                h = ctrl.accept(err, hs)
+                h = ctrl.accept(min(err, 1.0) if stuck else err, hs)
+            retry = None
             if saved is not None:
                 alg.discard(saved)
             n += 1
