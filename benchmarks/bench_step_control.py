@@ -7,7 +7,8 @@ tolerances, on the same FMUs.
 Cases (each run in this process, logging every signal, the stepping loop timed by the master):
 
 - ``quarter_step``: the 001 quarter car with its b = 6 kg inerter on the 0.1 m road step, 5 s; error:
-  the RMS of a(t) − a_ref(t) of the body acceleration over the RMS of a_ref;
+  the RMS of a(t) − a_ref(t) of the body acceleration over the RMS of a_ref; ``quarter_step_2ms``: the
+  same with the tolerance runs' largest step 2 ms;
 - ``quarter_iso``: the same car on an ISO 8608 class C road at 20 m/s (seed 7), 20 s; the reference
   is the monolithic state space driven by the same piecewise-linear profile (scipy.signal.lsim);
 - ``train_A2``: the 000 one-wheel train A2 after its 1 mm rail step, 3 s; error on the body's z;
@@ -81,7 +82,7 @@ def _lsim_quarter(ms, mu, k, c, b, kt, tr, speed, t):
     B = np.concatenate([np.zeros(2), Mi @ np.array([0.0, kt])])[:, None]
     Cout, D = A[2:3], B[2:3]
     z = np.interp(speed * t, tr.distance, tr.columns["z"])
-    x0 = np.concatenate([np.linalg.solve(K, np.array([0.0, kt * z[0]])), np.zeros(2)])  # at rest on the road
+    x0 = np.zeros(4)  # as the FMUs start: at rest at x = 0, whatever the road height there
     _, y, _ = lsim((A, B, Cout, D), z, t, X0=x0, interp=True)
     return y
 
@@ -126,6 +127,7 @@ def _rel_rms_error(t, x, t_ref, x_ref) -> float:
 
 CASES = {  # name: (setup, fixed steps [s], tolerances, maximum step for the tolerance runs [s])
     "quarter_step": (lambda: quarter("step"), [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4], [1e-2, 3e-3, 1e-3, 3e-4, 1e-4], None),
+    "quarter_step_2ms": (lambda: quarter("step"), [2e-3, 1e-3, 5e-4], [1e-2, 1e-3, 1e-4], 0.002),
     "quarter_iso": (lambda: quarter("iso"), [4e-3, 2e-3, 1e-3, 5e-4], [1e-2, 3e-3, 1e-3, 3e-4], None),
     "train_A2": (train_a2, [5e-4, 2.5e-4, 1.25e-4], [1e-2, 3e-3, 1e-3, 3e-4], None),
     "car_S1": (car_s1, [4e-3, 2e-3, 1e-3, 5e-4], [1e-2, 3e-3, 1e-3, 3e-4], 0.008),
@@ -140,7 +142,10 @@ def run(path, sets, err, kw):
         res = simulate(path, output=out, sets=sets, **kw)
     except Exception as e:  # a fixed step that runs away: no point on the picture
         return None, None, None, type(e).__name__
-    return res.stats.wall_time, res.stats.steps, err(read(out)), ""
+    e = err(read(out))
+    if not e < 1.0:  # ran away without reaching 1e100 by the end
+        return None, None, None, f"ran away (relative error {e:.2g})"
+    return res.stats.wall_time, res.stats.steps, e, ""
 
 
 def main():
@@ -156,8 +161,8 @@ def main():
         setup, steps, tols, h_max = CASES[name]
         path, sets, err = setup()
         variants = [(f"h={h:g}", dict(step_size=h)) for h in steps] + \
-                   [(f"tol={tol:g}", dict(tolerance=tol, **({"max_step": h_max, "step_size": h_max} if h_max else {})))
-                    for tol in tols]
+                   [(f"tol={tol:g}", dict(tolerance=tol, **({"max_step": h_max, "step_size": min(h_max, 8e-3)}
+                                                            if h_max else {}))) for tol in tols]
         walls = {v: [] for v, _ in variants}
         facts = {}
         for _ in range(a.repeat):

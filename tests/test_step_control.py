@@ -28,18 +28,24 @@ def time_rms(t, x):
     return np.sqrt(np.sum(0.5 * (x2[1:] + x2[:-1]) * np.diff(t)) / (t[-1] - t[0]))
 
 
+def quarter_car_by_tolerance(b: float, tmp_path, **options):
+    """The 001 quarter car with inerter b run at the default tolerance: (result, log, relative error of its
+    RMS body acceleration over time against the monolithic model's)."""
+    _, sets, p = quarter_car(b)
+    res = simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "q.mcap", sets=sets,
+                   tolerance=DEFAULT_TOLERANCE, **options)
+    log = read(res.log_path)
+    t_ref = np.linspace(0.0, 5.0, 200001)
+    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
+    return res, log, abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(t_ref, acc_ref) - 1.0)
+
+
 @pytest.mark.parametrize("b", [0.0, 6.0, 320.0])
 def test_quarter_cars_of_001_by_tolerance_match_the_monolithic_model_in_a_third_of_the_steps(b, tmp_path,
                                                                                               built_fmus):
     """The step road at the default tolerance: RMS body acceleration (over time: the steps are uneven)
     within 0.5 % of the monolithic model, in at most a third of the 5000 steps of fixed 1 ms."""
-    _, sets, p = quarter_car(b)
-    res = simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "q.mcap", sets=sets,
-                   tolerance=DEFAULT_TOLERANCE)
-    log = read(res.log_path)
-    t_ref = np.linspace(0.0, 5.0, 200001)
-    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
-    err = abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(t_ref, acc_ref) - 1.0)
+    res, log, err = quarter_car_by_tolerance(b, tmp_path)
     assert err < 0.005, f"RMS body acceleration off by {100 * err:.3f} %"
     assert res.stats.steps <= 5000 / 3
     assert log.time[-1] == 5.0 and np.all(np.diff(log.time) > 0)
@@ -187,13 +193,7 @@ def test_an_algorithm_without_an_error_estimate_refuses_a_tolerance_in_one_line(
 def test_every_builtin_algorithm_runs_by_tolerance(algorithm, tmp_path, built_fmus):
     """The 001 quarter car with b = 6 kg (jacobi is stable with its inerter loop for this b): RMS body
     acceleration within 0.5 % of the monolithic model."""
-    _, sets, p = quarter_car(6.0)
-    res = simulate(ORCH / "quarter_car_passive.json", output=tmp_path / "q.mcap", sets=sets, algorithm=algorithm,
-                   tolerance=DEFAULT_TOLERANCE)
-    log = read(res.log_path)
-    t_ref = np.linspace(0.0, 5.0, 200001)
-    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
-    err = abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(t_ref, acc_ref) - 1.0)
+    res, _, err = quarter_car_by_tolerance(6.0, tmp_path, algorithm=algorithm)
     assert err < 0.005, f"{algorithm}: {100 * err:.3f} %"
     assert res.stats.steps < 5000
 
@@ -250,3 +250,24 @@ def test_review_metrics_of_a_variable_step_log_match_a_fixed_grid_log_of_the_sam
         assert near["damping_ratio"] == pytest.approx(m["damping_ratio"], rel=0.005)
     sigma = {k: analysis.poles(d.time, d["body.top.z.v"])[0].real for k, d in logs.items()}
     assert sigma["tol"] == pytest.approx(sigma["fixed"], rel=0.005)
+
+
+def test_a_batch_by_tolerance_runs_every_run_by_it_and_its_rms_is_over_time(tmp_path, built_fmus):
+    """cosim batch --tolerance: each run of the b sweep takes steps by tolerance (its log says so), and the
+    summary's RMS body acceleration is the time-weighted one of that uneven log."""
+    spec = json.loads((ORCH / "batch_quarter_car_inerter.json").read_text())
+    spec["orchestration"] = str(ORCH / spec["orchestration"])
+    spec.update(grid={"strut.b": [0, 320]}, set={"stop_time": 1.0}, log="all")
+    p = tmp_path / "b.json"
+    p.write_text(json.dumps(spec))
+    r = cosim_cli("batch", p, "--tolerance", "1e-3", "-o", tmp_path / "out", "-j", "1", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
+    assert len(rows) == 2
+    for row in rows:
+        log = read(tmp_path / "out" / row["log"])
+        assert json.loads(log.metadata["run"]["step_control"])["tolerance"] == 1e-3
+        assert not analysis.is_uniform(log.time)
+        assert float(row["rms_body_acc"]) == pytest.approx(time_rms(log.time, log["body.top.z.a"]), rel=1e-9)

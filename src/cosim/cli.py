@@ -343,7 +343,7 @@ def _cmd_flagship(args) -> int:
 def _cmd_batch(args) -> int:
     from cosim.studies import batch
 
-    b = batch.load(args.batch)
+    b = batch.load(args.batch, _step_set(args))
     if args.dry_run:
         for r in b.runs:
             print(f"{r.index:4d}  {r.key}  {r.case or '-'}  seed={r.seed}  {json.dumps(r.values)}")
@@ -357,10 +357,15 @@ def _cmd_batch(args) -> int:
     return 1 if res.failed else 0
 
 
+def _step_set(args) -> dict:
+    """--tolerance, --max-step of batch and optimize: every run by tolerance (the orchestration's step)."""
+    return {k: v for k, v in (("step.tolerance", args.tolerance), ("step.max", args.max_step)) if v is not None}
+
+
 def _cmd_optimize(args) -> int:
     from cosim.studies import optimize
 
-    res = optimize.run(optimize.load(args.opt), out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
+    res = optimize.run(optimize.load(args.opt, _step_set(args)), out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.no_progress, output=args.output)
     print(optimize.format_result(res))
     return 0 if res.feasible else 1
@@ -646,6 +651,7 @@ def parser() -> argparse.ArgumentParser:
         s.add_argument("-j", "--workers", type=COUNT, default=2, help="local worker processes")
         s.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
         s.add_argument("--no-progress", action="store_true", help="no progress bar")
+        options.add_arguments(s, "tolerance", "max_step")  # every run by tolerance: the runs' step.tolerance
         if name == "batch":
             s.add_argument("--retries", type=_number(int, 0, inclusive=True), default=1,
                            help="retries of a run whose worker died")

@@ -52,10 +52,10 @@ def time_mean(x, t) -> float:
     return float(np.sum(0.5 * (x[1:] + x[:-1]) * np.diff(t)) / (t[-1] - t[0]))
 
 
-def mean_rms(*signals) -> float:
+def mean_rms(*signals, t=None) -> float:
     """Mean of the RMS values of several signals: the 003 paper's ride comfort, the average of the
-    RMS carbody lateral accelerations at floor level above each bogie [m/s²]."""
-    return float(np.mean([rms(x) for x in signals])) if signals else float("nan")
+    RMS carbody lateral accelerations at floor level above each bogie [m/s²] (over time with ``t``)."""
+    return float(np.mean([rms(x, t) for x in signals])) if signals else float("nan")
 
 
 def peak(x) -> float:
@@ -69,9 +69,10 @@ def peak_to_peak(x) -> float:
     return float(np.ptp(x)) if x.size else float("nan")
 
 
-def j1(body_acceleration) -> float:
-    """Passenger comfort index J1 of the 000 paper: RMS body vertical acceleration [m/s²]."""
-    return rms(body_acceleration)
+def j1(body_acceleration, t=None) -> float:
+    """Passenger comfort index J1 of the 000 paper: RMS body vertical acceleration [m/s²] (over time
+    with the times ``t`` [s])."""
+    return rms(body_acceleration, t)
 
 
 def settling_time(t, y, final: float | None = None, fraction: float = 0.02) -> float:

@@ -159,10 +159,13 @@ def sample_values(spec, where: str) -> list[dict]:
     return [{k: float(v) for k, v in zip(keys, row)} for row in x]
 
 
-def load(path) -> BatchSpec:
-    """Read and check BATCH.json; expand it into runs (the base orchestration is validated once)."""
+def load(path, extra: dict | None = None) -> BatchSpec:
+    """Read and check BATCH.json; expand it into runs (the base orchestration is validated once).
+    ``extra``: values set on every run besides the file's ``set`` (``cosim batch --tolerance``)."""
     path = Path(path)
     spec = study_runs.read_study(path, "batch")
+    if extra:
+        spec["set"] = {**spec.get("set", {}), **extra}
     study = _critical_speed_spec(spec, f"{path}")
     base = study_runs.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
     base_raw = study_runs.absolute_raw(base)

@@ -6,7 +6,8 @@ A spec is a JSON object::
 
 * ``fn``: any public function of :mod:`cosim.review.analysis`, looked up by name, so a function added
   there (ISO 2631, Sperling, ...) is usable at once.  A function whose first parameter is called
-  ``t`` or ``time`` also gets the time vector [s] first.
+  ``t`` or ``time`` also gets the time vector [s] first; one with a keyword ``t`` (``rms``) gets it
+  as that, so its mean is over time on the uneven log of a run by tolerance.
 * ``signal``: one ``<instance>.<variable>`` or a list of them (passed positionally, in order).
 * ``window``: optional ``[start, end]`` [s]; ``null`` leaves that side open.
 * ``args``: optional keyword arguments of the function.
@@ -88,9 +89,12 @@ def evaluate(spec: dict, log) -> float:
         arrays.append(np.asarray(log[s], dtype=float)[keep])
     fn = getattr(analysis, spec["fn"])
     params = list(inspect.signature(fn).parameters)
+    kwargs = dict(spec.get("args", {}))
     if params and params[0] in ("t", "time"):
         arrays.insert(0, t[keep])
-    value = fn(*arrays, **spec.get("args", {}))
+    elif "t" in params:  # a mean over time (rms …): the log's own times, uneven in a run by tolerance
+        kwargs.setdefault("t", t[keep])
+    value = fn(*arrays, **kwargs)
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -105,9 +105,12 @@ class OptimizeResult:
     message: str
 
 
-def load(path) -> Study:
+def load(path, extra: dict | None = None) -> Study:
+    """Read and check OPT.json; ``extra``: values set on every evaluation besides the file's ``set``."""
     path = Path(path)
     spec = study_runs.read_study(path, "optimize")
+    if extra:
+        spec["set"] = {**spec.get("set", {}), **extra}
     base = study_runs.load_base(path.parent / spec["orchestration"], f"{path}: orchestration")
     common = spec.get("set", {})  # the file's shape is its schema's (cosim/schema/optimize.schema.json)
     bounds = {}
