@@ -128,7 +128,7 @@ def _rel_rms_error(t, x, t_ref, x_ref) -> float:
 CASES = {  # name: (setup, fixed steps [s], tolerances, maximum step for the tolerance runs [s])
     "quarter_step": (lambda: quarter("step"), [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4], [1e-2, 3e-3, 1e-3, 3e-4, 1e-4], None),
     "quarter_step_2ms": (lambda: quarter("step"), [2e-3, 1e-3, 5e-4], [1e-2, 1e-3, 1e-4], 0.002),
-    "quarter_iso": (lambda: quarter("iso"), [4e-3, 2e-3, 1e-3, 5e-4], [1e-2, 3e-3, 1e-3, 3e-4], None),
+    "quarter_iso": (lambda: quarter("iso"), [4e-3, 2e-3, 1e-3, 5e-4], [3e-2, 1e-2, 3e-3], None),
     "train_A2": (train_a2, [5e-4, 2.5e-4, 1.25e-4], [1e-2, 3e-3, 1e-3, 3e-4], None),
     "car_S1": (car_s1, [4e-3, 2e-3, 1e-3, 5e-4], [1e-2, 3e-3, 1e-3, 3e-4], 0.008),
 }
