@@ -5,9 +5,13 @@ import numpy as np
 
 
 def is_uniform(t) -> bool:
-    """Whether the times ``t`` [s] are equally spaced (a fixed-step log; a run by tolerance's is not)."""
+    """Whether the times ``t`` [s] are equally spaced (a fixed-step log, whose last step may be shorter
+    to land on the stop time; a run by tolerance's is not)."""
     d = np.diff(np.asarray(t, dtype=float))
-    return d.size == 0 or bool(np.allclose(d, np.median(d), rtol=1e-6, atol=1e-12))
+    if d.size < 2:
+        return True
+    h = np.median(d)
+    return bool(np.allclose(d[:-1], h, rtol=1e-6, atol=1e-12) and d[-1] <= h * (1 + 1e-6))
 
 
 def uniform(t, *signals, dt: float | None = None):
