@@ -44,7 +44,7 @@ def test_signal_table_holds_every_connectable_variable_once(quarter_car):
     assert table.variables["body"][reg["body"].undriven - reg["body"].start:] == [
         "top.z.F", "F_ext"] + [f"{p}.z.{q}" for p in ("top", "bottom") for q in "KCB"]
     assert (table.residual, table.iterations) == (table.n_signals, table.n_signals + 1)
-    # the master's own signals: loop residual, iterations, step, step error, then each force connection's coupling energy
+    # the master's own signals: loop residual, iterations, step, step error, each connection's coupling energy
     assert table.master == ["master.loop_residual", "master.iterations", "master.h", "master.step_error"] + [
         f"master.coupling_energy.{c}" for c in ("body.bottom.z", "wheel.top.z", "wheel.bottom.z")]
     assert table.external0 == table.n_signals + len(table.master)

@@ -365,8 +365,8 @@ def _step_set(args) -> dict:
 def _cmd_optimize(args) -> int:
     from cosim.studies import optimize
 
-    res = optimize.run(optimize.load(args.opt, _step_set(args)), out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.no_progress, output=args.output)
+    res = optimize.run(optimize.load(args.opt, _step_set(args)), out_dir=args.out, workers=args.workers,
+                       scheduler=args.scheduler, progress=not args.no_progress, output=args.output)
     print(optimize.format_result(res))
     return 0 if res.feasible else 1
 
@@ -549,9 +549,9 @@ def parser() -> argparse.ArgumentParser:
                    "wheelset y0=0.003)")
     q.add_argument("--signal", action="append", help="signal whose oscillation is analysed (repeatable; "
                    "default: every wheelset's cog.y.x and cog.yaw.x)")
-    options.add_arguments(q, "stop_time", "step_size", "tolerance", "max_step", default_note={"stop_time": "the orchestration's: the length "
-                                                                   "of each trial",
-                                                                   "step_size": "the orchestration's"})
+    options.add_arguments(q, "stop_time", "step_size", "tolerance", "max_step",
+                          default_note={"stop_time": "the orchestration's: the length of each trial",
+                                        "step_size": "the orchestration's"})
     q.add_argument("--json", action="store_true")
     q.add_argument("-q", "--quiet", action="store_true")
     q.set_defaults(func=_cmd_critical_speed)

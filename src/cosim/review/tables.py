@@ -15,7 +15,8 @@ def stats_table(path, signals=None) -> list[dict]:
     rows = []
     for name, x in data.signals.items():
         rows.append({"signal": name, "min": float(np.min(x)) if x.size else None,
-                     "max": float(np.max(x)) if x.size else None, "rms": analysis.rms(x, data.time), "samples": int(x.size)})
+                     "max": float(np.max(x)) if x.size else None, "rms": analysis.rms(x, data.time),
+                     "samples": int(x.size)})
     return rows, data
 
 
