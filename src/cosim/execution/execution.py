@@ -188,7 +188,7 @@ class Execution:
                 err = math.inf
             # a retry whose error did not fall with its step: the error is the history's (the transient a
             # change of h excites), not this step's, and a smaller step would only excite it again
-            stuck = retry is not None and retry[0] == t and err >= 0.5 * retry[1]
+            stuck = retry is not None and retry[0] == t and math.isfinite(err) and err >= 0.5 * retry[1]
             if not err <= 1.0 and hs > h_floor and not stuck:
                 h = ctrl.reject(err, hs)
                 if saved is not None:
