@@ -8,6 +8,7 @@ from pathlib import Path
 
 from cosim import options
 from cosim.errors import CosimError, SimulationStopped
+from cosim.files import write_text
 
 
 def _cmd_build(args) -> int:
@@ -129,9 +130,7 @@ def _cmd_vehicle(args) -> int:
     if args.stop_time:
         orch["stop_time"] = args.stop_time
         orch["track"].pop("run_length", None)
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(orch, indent=2) + "\n")
+    out = write_text(args.output, json.dumps(orch, indent=2) + "\n", what="orchestration")
     print(f"wrote {out}: {len(orch['instances'])} FMU instances, {len(orch['connections'])} connections")
     return 0
 

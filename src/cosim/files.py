@@ -1,22 +1,37 @@
 """Reading the user's text files (orchestrations, tracks, batch and optimisation specs) with
 one-line errors for what goes wrong outside cosim: a missing file, a folder, no permission, a
-binary file."""
+binary file) and writing results so that nothing the user has is lost: whole or not at all,
+never onto an input or a device."""
 from __future__ import annotations
 
+import os
+from contextlib import contextmanager
 from pathlib import Path
 
 from cosim.errors import CosimError
 
 
-def read_text(path, what: str) -> str:
-    """The UTF-8 text of ``path`` (``what``: "orchestration file", "track file", …)."""
+MAX_SPEC = 64 << 20  # bytes: the largest orchestration, batch or design file read
+MAX_TEXT = 1 << 30  # bytes: the largest text input read (a 1 GiB track is ~30 million rows)
+
+
+def read_text(path, what: str, limit: int = MAX_TEXT) -> str:
+    """The UTF-8 text of ``path`` (``what``: "orchestration file", "track file", …): a regular file
+    of at most ``limit`` bytes."""
     path = Path(path)
     if not path.exists():
         raise CosimError(f"{what} {path} does not exist")
     if path.is_dir():
         raise CosimError(f"{path}: is a folder; expected the {what}")
     try:
-        data = path.read_bytes()
+        if not path.is_file():
+            raise CosimError(f"{path}: is not a regular file (a device, pipe or socket); expected the {what}")
+        size = path.stat().st_size
+        if size > limit:
+            raise CosimError(f"{path}: {size / 2**20:.0f} MiB is more than the {limit / 2**20:.0f} MiB a {what} "
+                             f"may have")
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
     except OSError as e:
         raise CosimError(f"{path}: cannot read the {what}: {e.strerror}") from None
     try:
@@ -28,16 +43,103 @@ def read_text(path, what: str) -> str:
 
 def read_json(path, what: str):
     """The JSON document of ``path``, a syntax error as one line naming the line."""
+    return parse_json(read_text(path, what, MAX_SPEC), path)
+
+
+def _no_duplicates(pairs):
+    seen = {}
+    for k, v in pairs:
+        if k in seen:
+            raise _DuplicateKey(k)
+        seen[k] = v
+    return seen
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def parse_json(text: str, path) -> object:
+    """``text`` (the content of ``path``) as JSON; a syntax error, a key given twice in one object
+    (the last would silently win) or nesting too deep to read is one line naming the file."""
     import json
 
     try:
-        return json.loads(read_text(path, what))
+        return json.loads(text, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
-        raise CosimError(f"{path}: not valid JSON: {e.msg} at line {e.lineno}") from None
+        raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    except _DuplicateKey as e:
+        raise CosimError(f"{path}: the key {e.args[0]!r} appears twice in one JSON object; give each key "
+                         f"once") from None
+    except RecursionError:
+        raise CosimError(f"{path}: JSON nested too deep to read") from None
 
 
-def not_the_input(out, path, what: str) -> None:
-    """Refuse ``-o OUT`` when it is the file read (nothing the user wrote is overwritten)."""
-    out, path = Path(out), Path(path)
-    if out.exists() and out.resolve() == path.resolve():
-        raise CosimError(f"-o {out}: is the {what} read; write the result to another file")
+def same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (symlinks, ``..`` and hard links alike)."""
+    try:
+        sa, sb = os.stat(a), os.stat(b)
+    except OSError:
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def check_target(out, inputs=(), what: str = "output", flag: str = "-o") -> Path:
+    """``out`` checked as a file to write: not a folder, device, pipe or socket, and not the same
+    file as any of ``inputs`` (paths, or (path, "the log read") pairs naming what each is)."""
+    out = Path(out)
+    if out.exists():
+        if out.is_dir():
+            raise CosimError(f"{flag} {out}: is a folder; expected the name of the {what} file")
+        if not out.is_file():
+            raise CosimError(f"{flag} {out}: is not a regular file (a device, pipe or socket); "
+                             f"cosim writes the {what} only to a regular file")
+    for item in inputs:
+        path, name = item if isinstance(item, tuple) else (item, "an input of this command")
+        if path is not None and same_file(out, Path(path)):
+            raise CosimError(f"{flag} {out}: is {name}; write the {what} to another file")
+    return out
+
+
+@contextmanager
+def writing(out, inputs=(), what: str = "output", flag: str = "-o"):
+    """Write a file whole or not at all: yields a temporary path beside ``out`` (checked by
+    :func:`check_target`) and renames it onto ``out`` when the block ends without an error;
+    on any error the temporary file is removed and ``out`` is as it was.  A failure of the
+    file system (permissions, full disk) is one line naming ``out``."""
+    out = check_target(out, inputs, what, flag)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        yield tmp
+        os.replace(tmp, out)
+    except OSError as e:
+        _remove(tmp)
+        raise CosimError(f"{out}: cannot write the {what}: {e.strerror or e}") from None
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_text(out, text: str, inputs=(), what: str = "output", flag: str = "-o") -> Path:
+    """``text`` written to ``out`` whole (UTF-8), through :func:`writing`."""
+    with writing(out, inputs, what, flag) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(out)
+
+
+def free_name(path: Path) -> Path:
+    """``path``, or the first of ``<stem>-2<suffix>``, ``-3``, … that does not exist yet."""
+    k = 2
+    cand = path
+    while cand.exists() or cand.is_symlink():
+        cand = path.with_name(f"{path.stem}-{k}{path.suffix}")
+        k += 1
+    return cand
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except OSError:
+        pass

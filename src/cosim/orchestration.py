@@ -15,7 +15,7 @@ from cosim.coupling.impedance import is_impedance
 from cosim.execution import algorithms
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError
-from cosim.files import read_text
+from cosim.files import MAX_SPEC, parse_json, read_text
 from cosim.fmi.model import EXACT, FLOAT32_MAX, INT_RANGE, FmuInfo, flatten
 from cosim.patterns import matches
 from cosim import options, schema
@@ -133,11 +133,7 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     ``raw``: the orchestration as a dict already read from ``path`` (e.g. an SSP archive's)."""
     path = Path(path)
     if raw is None:
-        text = read_text(path, "orchestration file")
-        try:
-            raw = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+        raw = parse_json(read_text(path, "orchestration file", MAX_SPEC), path)
     raw = copy.deepcopy(raw)
     schema.check(raw, "orchestration", path)
 

@@ -14,6 +14,7 @@ from cosim import orchestration as _orch
 from cosim import tracks as _track
 from cosim import options as _options
 from cosim.errors import CosimError, RunInterrupted, SimulationStopped
+from cosim.files import same_file
 from cosim.fmi import open_instance
 from cosim.fmi.instance import FmuInstance
 from cosim.logs import McapLog
@@ -177,8 +178,11 @@ def log_target(orch: _orch.Orchestration, output) -> Path:
     tfile = _orch.track_file(orch) if orch.track else None
     if tfile is not None:
         inputs[Path(tfile)] = "the track file"
+    if out.exists() and not out.is_file():
+        raise _options.OptionError(_options.OUTPUT, str(out), "is not a regular file (a device, pipe or socket); "
+                                                              "the log must go to a regular file")
     for p, what in inputs.items():
-        if out.exists() and Path(p).exists() and out.resolve() == Path(p).resolve():
+        if same_file(out, Path(p)):
             raise _options.OptionError(_options.OUTPUT, str(out), f"is {what} of this run; the log must go to "
                                                                   f"another file")
     return out
@@ -209,7 +213,8 @@ def _finish_failed(logger: McapLog, e: BaseException) -> bool:
 
 def _naming_log(e: SimulationStopped, logger: McapLog, kept: bool) -> SimulationStopped:
     """The error again, saying where the log is (or that the old one was left as it was)."""
-    where = f"log: {logger.path}, marked incomplete" if kept else \
+    where = f"log: {logger.path}, marked incomplete" if kept and logger.path == logger.target else \
+        f"log: {logger.path}, marked incomplete; {logger.target} was left as it was" if kept else \
         f"nothing was logged; {logger.path} was left as it was"
     again = type(e)(f"{e} ({where})")
     if isinstance(e, RunInterrupted):

@@ -28,6 +28,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from cosim.errors import CosimError
+from cosim.files import free_name
 
 TOPIC = "/cosim"
 CDR_HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
@@ -142,7 +143,7 @@ class McapLog:
 
     def __init__(self, path, groups: dict[str, list[str]], metadata: dict, attachments: dict[str, bytes],
                  chunk_size: int = 256 * 1024, epoch_ns: int = 0, live=None):
-        self.path = Path(path)
+        self.path = self.target = Path(path)  # path: where the log ends up (beside target if incomplete)
         self.epoch_ns = int(epoch_ns)  # log time = epoch + simulated time, so viewers show real dates
         self.partial = partial_path(self.path)
         self._f = open_partial(self.path)
@@ -177,7 +178,8 @@ class McapLog:
 
     def close(self, complete: bool = True, reason: str = "finished") -> None:
         """Finish the file with its ``status`` (complete or not, why, last time) and rename it onto
-        the target.  Idempotent."""
+        the target; an incomplete log never replaces a file already there: it goes beside it as
+        ``<stem>.incomplete.mcap`` (``path`` says where).  Idempotent."""
         if self._f is None:
             return
         self._close_live()
@@ -188,6 +190,8 @@ class McapLog:
             self._w.finish()
             f.flush()
             os.fsync(f.fileno())
+            if not complete and (self.target.exists() or self.target.is_symlink()):
+                self.path = free_name(self.target.with_name(f"{self.target.stem}.incomplete{self.target.suffix}"))
             os.replace(self.partial, self.path)  # while still locked
         except OSError as e:
             raise CosimError(f"{self.path}: finishing the log failed: {e.strerror}; what was written is "

@@ -1,11 +1,11 @@
 """Export of logged signals to CSV and Parquet, streamed batch by batch (signals by glob, a time range)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from cosim.errors import CosimError
+from cosim.files import check_target, writing
 from cosim.logs import stream, units
 
 
@@ -19,10 +19,11 @@ def _export_stream(path, signals, t_range):
 def export_csv(path, csv_path, signals=None, t_range=None) -> int:
     """Write ``time`` and one column per signal (named ``<instance>.<variable>``), streaming
     the log batch by batch; returns the number of rows."""
+    inputs = [(path, "the log being exported")]
+    check_target(csv_path, inputs, "CSV", "--csv")
     log = _export_stream(path, signals, t_range)
-    Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
     n = 0
-    with open(csv_path, "w") as f:
+    with writing(csv_path, inputs, "CSV", "--csv") as tmp, open(tmp, "w") as f:
         f.write(",".join(["time"] + log.keep) + "\n")
         for t, sig in log:
             np.savetxt(f, np.column_stack([t] + [sig[s] for s in log.keep]), delimiter=",", fmt="%.10g")
@@ -36,6 +37,8 @@ def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    inputs = [(path, "the log being exported")]
+    check_target(parquet_path, inputs, "Parquet file", "--parquet")
     log = stream(path, signals=signals, t_range=t_range, attachments=True)
     if signals and not log.keep:
         raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
@@ -44,9 +47,8 @@ def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
                        + [pa.field(s, pa.float64(), metadata={"unit": unit.get(s, "")}) for s in log.keep],
                        metadata={"source": str(path),
                                  "description": log.metadata.get("cosim", {}).get("description", "")})
-    Path(parquet_path).parent.mkdir(parents=True, exist_ok=True)
     n = 0
-    with pq.ParquetWriter(parquet_path, schema) as w:
+    with writing(parquet_path, inputs, "Parquet file", "--parquet") as tmp, pq.ParquetWriter(tmp, schema) as w:
         for t, sig in log:
             w.write_table(pa.Table.from_arrays([pa.array(t)] + [pa.array(sig[s]) for s in log.keep], schema=schema))
             n += t.size

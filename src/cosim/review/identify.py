@@ -161,9 +161,13 @@ def bode_plot(path, f, H, G=None, fit=None, title=""):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from cosim.files import writing
+
+    try:
+        with writing(path, what="plot") as tmp:
+            fig.savefig(tmp, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return Path(path)
 
 

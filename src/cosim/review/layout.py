@@ -167,11 +167,11 @@ _KIND_OF_MODEL = {"CosimMass": "mass", "CosimStrut": "strut", "CosimTyre": "tyre
 def write(source, out) -> tuple[Path, int]:
     """Generate the layout of an orchestration (.json) or log (.mcap) into ``out``; returns (out, plots)."""
     source, out = Path(source), Path(out)
-    from cosim.files import not_the_input
+    from cosim.files import check_target, write_text
 
-    not_the_input(out, source, "file")
+    inputs = [(source, "the file the layout is made from")]
+    check_target(out, inputs, "layout")
     kinds, groups = _from_log(source) if source.suffix == ".mcap" else _from_orchestration(source)
     doc = layout(kinds, groups)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
+    write_text(out, json.dumps(doc, indent=2, ensure_ascii=False) + "\n", inputs, "layout")
     return out, len(doc["configById"])

@@ -9,6 +9,7 @@ import numpy as np
 
 from cosim.review import analysis, metrics
 from cosim.errors import CosimError
+from cosim.files import check_target, writing
 from cosim.logs import read, units
 from cosim.patterns import matches
 
@@ -177,15 +178,17 @@ def _frf_figure(plt, runs, names, segment):
     return fig
 
 
-def save(fig, out) -> Path:
-    """Write ``fig`` to a PNG or SVG file (by its suffix)."""
+def save(fig, out, inputs=()) -> Path:
+    """Write ``fig`` to a PNG or SVG file (by its suffix), never onto one of ``inputs``."""
     out = Path(out)
     fmt = out.suffix.lower().lstrip(".")
     if fmt not in ("png", "svg"):
         raise CosimError(f"{out}: the plot file must end in .png or .svg")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format=fmt, dpi=110)
-    _mpl().close(fig)
+    try:
+        with writing(out, inputs, "plot") as tmp:
+            fig.savefig(tmp, format=fmt, dpi=110)
+    finally:
+        _mpl().close(fig)
     return out
 
 
@@ -199,4 +202,6 @@ def png_bytes(fig) -> bytes:
 def plot(paths, patterns, kind: str = "time", out="plot.png", t_range=None, segment=None) -> Path:
     """``cosim plot``: overlay the signals matching ``patterns`` of every log in ``paths``."""
     runs = load_runs(paths, patterns, t_range)
-    return save(figure(runs, patterns, kind, segment), out)
+    inputs = [(p, f"the log {p} being plotted") for p in paths]
+    check_target(out, inputs, "plot")
+    return save(figure(runs, patterns, kind, segment), out, inputs)

@@ -8,6 +8,7 @@ import html
 import json
 from pathlib import Path
 
+from cosim.files import write_text
 from cosim.review import logmetrics, plot
 from cosim.logs import stream
 from cosim.review.tables import compare
@@ -104,7 +105,4 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
              "img{max-width:100%}figure{margin:1em 0}")
     page = (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>cosim report</title>"
             f"<style>{style}</style></head><body>{''.join(parts)}</body></html>")
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
-    return out
+    return write_text(out, page, [(p, f"the log {p} read by this report") for p in paths], "report")

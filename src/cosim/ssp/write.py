@@ -10,6 +10,7 @@ from lxml import etree
 from cosim import orchestration as _orch
 from cosim.coupling.impedance import body_force
 from cosim.errors import CosimError
+from cosim.files import check_target, writing
 from cosim.fmi import build as fmubuild
 from cosim.ssp.format import ANNOTATION, COSIM_NS, NS, PARAMETERS, is_start_value, qname, value_text
 
@@ -25,7 +26,9 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
             raise CosimError(f"{orch.path}: {c.where}: sums {', '.join(c.sources)} into {c.target}; SSP 1.0 "
                              f"has no sum connection, so this system cannot be exported (give the input "
                              f"one output, e.g. one port per element on the body)")
-    output = Path(output)
+    inputs = [(orch.path, "the orchestration being exported")]
+    inputs += [(info.path, f"the FMU of {inst}") for inst, info in orch.fmus.items()]
+    output = check_target(output, inputs, "SSP archive")
     name = orch.path.stem
 
     # FMU files in the archive: one per FMU file, named after the built-in or the file
@@ -128,8 +131,9 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
     ann = etree.SubElement(anns, qname("ssc", "Annotation"), type=ANNOTATION)
     etree.SubElement(ann, f"{{{COSIM_NS}}}Run", nsmap={"cosim": COSIM_NS}).text = json.dumps(run, indent=1)
 
-    output.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as z:
+    if orch.track:
+        inputs.append((_orch.track_file(orch), "the track file"))
+    with writing(output, inputs, "SSP archive") as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", etree.tostring(root, pretty_print=True, xml_declaration=True,
                                                          encoding="UTF-8"))
         for path, member in fmu_names.items():

@@ -53,6 +53,7 @@ import numpy as np
 from cosim import orchestration as _orch
 from cosim import schema
 from cosim.errors import CosimError
+from cosim.files import write_text
 from cosim.studies import batch as _batch
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -337,8 +338,8 @@ def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Pat
     if study.track is not None:
         raw["description"] += (f" The optimisation ran on a generated ISO 8608 road (seed {study.seed}); this file "
                                f"keeps the base track.")
-    output.write_text(json.dumps(raw, indent=2) + "\n")
-    return output
+    return write_text(output, json.dumps(raw, indent=2) + "\n", [(study.path, "the optimisation file read")],
+                      "orchestration")
 
 
 def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: bool = True,

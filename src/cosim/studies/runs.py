@@ -23,7 +23,7 @@ import cosim
 from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.files import read_text
+from cosim.files import MAX_SPEC, parse_json, read_text
 from cosim import options, schema
 from cosim.execution import algorithms
 
@@ -60,11 +60,7 @@ class Run:
 
 def read_json(path: Path, what: str) -> dict:
     """A study file as a dict, or a one-line error naming it."""
-    text = read_text(path, f"{what} file")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    data = parse_json(read_text(path, f"{what} file", MAX_SPEC), path)
     if not isinstance(data, dict):
         raise CosimError(f"{path}: expected a JSON object at the top level")
     return data

@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 
 from cosim.errors import CosimError
-from cosim.files import not_the_input, read_json
+from cosim.files import check_target, read_json, write_text
 
 STRUT_ELEMENTS = ("k", "k2", "k3", "c", "c2", "c3", "b", "b2", "b3")
 
@@ -16,7 +16,7 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
     write the orchestration to ``out``.  Returns what was set, as text."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    not_the_input(out, path, "orchestration")
+    check_target(out, [(path, "the orchestration read")], "orchestration")
     spec = raw.get("instances", {}).get(instance)
     want = "strut" if values is not None else "mechatronic"
     if spec is None or spec.get("fmu") != want:
@@ -31,6 +31,5 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
         params["circuit1"] = network
         params.pop("schedule", None)
         done = f"{instance}.circuit1 = {network!r}"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(raw, indent=2) + "\n")
+    write_text(out, json.dumps(raw, indent=2) + "\n", [(path, "the orchestration read")], "orchestration")
     return done

@@ -82,11 +82,13 @@ class Track:
             cache[column] = np.where(ds > 0, np.diff(z) / np.where(ds > 0, ds, 1.0), 0.0)
         return cache[column]
 
-    def write(self, path, description: str = "", generator: dict | None = None) -> Path:
+    def write(self, path, description: str = "", generator: dict | None = None, inputs=()) -> Path:
+        """The track as a cosim track file (written whole, never onto one of ``inputs``)."""
+        from cosim.files import writing
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         names = list(self.columns)
-        with open(path, "w") as f:
+        with writing(path, inputs, "track") as tmp, open(tmp, "w") as f:
             f.write("# cosim track v1\n")
             if description:
                 f.write(f"# description: {description}\n")

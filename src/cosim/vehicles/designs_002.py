@@ -15,7 +15,6 @@ cells the paper leaves blank (layouts S1, S2, S3, MS1–MS4; values in SI units)
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -137,12 +136,9 @@ def parse_layout(text: str) -> Design:
 def read_design(path) -> Design:
     """A design from a ``--design`` JSON file, each location checked (one line naming what is wrong)."""
     path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except OSError as e:
-        raise CosimError(f"{path}: cannot read the design file ({e.strerror})") from None
-    except json.JSONDecodeError as e:
-        raise CosimError(f"{path}: not JSON: {e.msg} at line {e.lineno}") from None
+    from cosim.files import read_json
+
+    raw = read_json(path, "design file")
     if not isinstance(raw, dict):
         raise CosimError(f"{path}: expected an object of locations, e.g. {{\"Q_sx\": {{\"layout\": \"S2\", "
                          f"\"c\": 1e5, \"b\": 5000}}}}")
