@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -383,7 +384,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _number(kind=float, low: float = 0.0, inclusive: bool = False):
-    """An argparse type: a finite ``kind`` above ``low`` (or at least ``low`` when inclusive)."""
+    """An argparse type: a finite ``kind`` above ``low`` (or at least ``low`` when inclusive; any
+    finite number for low = -inf)."""
     def parse(text: str):
         import math
 
@@ -393,8 +395,8 @@ def _number(kind=float, low: float = 0.0, inclusive: bool = False):
             raise argparse.ArgumentTypeError(f"expected {'an integer' if kind is int else 'a number'}, "
                                              f"got {text!r}") from None
         if not math.isfinite(v) or v < low or (v == low and not inclusive):
-            raise argparse.ArgumentTypeError(f"expected a finite number {'>=' if inclusive else '>'} {low:g}, "
-                                             f"got {text}")
+            raise argparse.ArgumentTypeError("expected a finite number" + (
+                f" {'>=' if inclusive else '>'} {low:g}" if math.isfinite(low) else "") + f", got {text}")
         return v
     parse.__name__ = "positive number" if kind is float else "integer"
     return parse
@@ -403,6 +405,7 @@ def _number(kind=float, low: float = 0.0, inclusive: bool = False):
 POSITIVE = _number()
 NON_NEGATIVE = _number(low=0.0, inclusive=True)
 COUNT = _number(int, 1, inclusive=True)
+FINITE = _number(low=-math.inf, inclusive=True)
 
 
 def _version() -> str:
@@ -449,10 +452,10 @@ def parser() -> argparse.ArgumentParser:
                                      "curve (transition), kink (GM/TT0088)")
     t.add_argument("kind", choices=["step", "bump", "sine", "iso8608", "fra", "german", "curve", "kink"])
     t.add_argument("-o", "--output", required=True)
-    t.add_argument("--height", type=float, default=0.1, help="step/bump height [m]")
-    t.add_argument("--at", type=float, default=0.0, help="step/bump position [m]")
+    t.add_argument("--height", type=FINITE, default=0.1, help="step/bump height [m]")
+    t.add_argument("--at", type=FINITE, default=0.0, help="step/bump position [m]")
     t.add_argument("--width", type=POSITIVE, default=2.0, help="bump width [m]")
-    t.add_argument("--amplitude", type=float, default=0.02, help="sine amplitude [m]")
+    t.add_argument("--amplitude", type=FINITE, default=0.02, help="sine amplitude [m]")
     t.add_argument("--wavelength", type=POSITIVE, default=10.0, help="sine wavelength [m]")
     t.add_argument("--length", type=POSITIVE, default=1000.0, help="track length [m]")
     t.add_argument("--class", dest="road_class", default="C", help="ISO 8608 class A..H")
@@ -468,8 +471,8 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--min-wavelength", type=POSITIVE, default=3.0, help="rail irregularities: shortest [m]")
     t.add_argument("--max-wavelength", type=POSITIVE, default=120.0, help="rail irregularities: longest [m]")
     t.add_argument("--radius", type=POSITIVE, default=200.0, help="curve/kink radius [m]")
-    t.add_argument("--cant", type=float, default=0.0, help="cant [m] (curve default 0.1 m in 003)")
-    t.add_argument("--curvature", type=float, default=0.0, help="fra/german: constant curvature [1/m]")
+    t.add_argument("--cant", type=FINITE, default=0.0, help="cant [m] (curve default 0.1 m in 003)")
+    t.add_argument("--curvature", type=FINITE, default=0.0, help="fra/german: constant curvature [1/m]")
     t.add_argument("--transition", type=POSITIVE, default=40.0, help="curve: transition length [m]")
     t.add_argument("--lead", type=NON_NEGATIVE, default=100.0, help="curve: straight before the transition [m]")
     t.add_argument("--curve-length", type=POSITIVE, default=100.0, help="curve: steady curve after it [m]")
@@ -490,7 +493,7 @@ def parser() -> argparse.ArgumentParser:
                                     "\"b\": 5000}, ...}; locations left out keep the Table 2 S1 defaults")
     w.add_argument("--vertical-step", type=POSITIVE, help="train: the rail under the leading left wheel rises "
                                                           "this much [m] at t = 0 (input of the 002 paper's J1)")
-    w.add_argument("--conicity", type=float, default=0.5, help="four-axle: wheel conicity")
+    w.add_argument("--conicity", type=POSITIVE, default=0.5, help="four-axle: wheel conicity")
     options.add_arguments(w, "speed", default_note={"speed": "the paper's"})
     w.add_argument("--track", help="track CSV (relative to the output file); default: ideal straight track")
     options.add_arguments(w, "stop_time", default_note={"stop_time": "the track's run length"})
@@ -567,14 +570,14 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--csv", help="CSV file")
     e.add_argument("--parquet", help="Parquet file (float64 columns, units in the field metadata)")
     e.add_argument("--signals", nargs="*", help="glob patterns")
-    e.add_argument("--start", type=float)
-    e.add_argument("--end", type=float)
+    e.add_argument("--start", type=FINITE)
+    e.add_argument("--end", type=FINITE)
     e.set_defaults(func=_cmd_export)
 
     m = sub.add_parser("modes", help="modal frequencies and damping ratios from a free or step response (ERA)")
     m.add_argument("log")
     m.add_argument("--signals", nargs="+", required=True, help="signals (or glob patterns), e.g. '*.top.z.v'")
-    m.add_argument("--start", type=float, default=None, help="use the response from this time on [s]")
+    m.add_argument("--start", type=FINITE, default=None, help="use the response from this time on [s]")
     m.add_argument("--levels", type=COUNT, default=4, help="sampling-rate levels (each decimates by 8)")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=_cmd_modes)
@@ -585,7 +588,7 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("--force", default="rig.load_cell")
     d.add_argument("--strut", default="strut", help="instance whose admittance is compared")
     d.add_argument("--fit", choices=["kcb", "none"], default="kcb", help="fit a parallel k, c, b (or none)")
-    d.add_argument("--band", nargs=2, type=float, metavar=("F0", "F1"), help="frequency band [Hz]")
+    d.add_argument("--band", nargs=2, type=FINITE, metavar=("F0", "F1"), help="frequency band [Hz]")
     d.add_argument("--segment", type=POSITIVE, help="Welch segment [s] (default: the whole record, no window)")
     d.add_argument("--plot", help="Bode plot file (PNG or SVG; default LOG_bode.png)")
     d.add_argument("--admittance", help="compare with this k/c/b network instead of the strut's own, "
@@ -619,8 +622,8 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("--signals", nargs="+", required=True, help="glob patterns (frf: input first, then outputs)")
     pl.add_argument("--kind", choices=["time", "psd", "frf"], default="time")
     pl.add_argument("-o", "--output", required=True, help="plot file, .png or .svg")
-    pl.add_argument("--start", type=float)
-    pl.add_argument("--end", type=float)
+    pl.add_argument("--start", type=FINITE)
+    pl.add_argument("--end", type=FINITE)
     pl.add_argument("--segment", type=POSITIVE, help="Welch segment [s] for psd/frf")
     pl.set_defaults(func=_cmd_plot)
 

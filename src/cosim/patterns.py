@@ -10,3 +10,17 @@ import fnmatch
 
 def matches(name: str, pattern: str) -> bool:
     return name == pattern or fnmatch.fnmatchcase(name, pattern)
+
+
+def near(pattern: str, names, n: int = 4) -> str:
+    """``"; close matches: a, b"`` for a pattern that matched nothing (difflib on the names and their
+    instance parts), or "" when nothing is close."""
+    import difflib
+
+    names = list(dict.fromkeys(names))
+    close = difflib.get_close_matches(pattern, names, n=n, cutoff=0.6)
+    if not close and "." in pattern:  # a mistyped instance: bdy.* → body.*
+        head, _, tail = pattern.partition(".")
+        insts = difflib.get_close_matches(head, sorted({s.split(".", 1)[0] for s in names}), n=n, cutoff=0.5)
+        close = [f"{i}.{tail}" for i in insts]
+    return f"; close matches: {', '.join(close)}" if close else ""

@@ -25,6 +25,7 @@ from cosim.coupling import graph as _graph
 from cosim.coupling import energy as _energy
 from cosim.coupling import impedance as _imp
 from cosim.errors import CosimError
+from cosim.patterns import matches, near
 
 SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
 MASTER_SIGNALS = ("master.loop_residual", "master.iterations", "master.h", "master.step_error")
@@ -430,5 +431,10 @@ def _step_ops(table: SignalTable, names, held: set[str]) -> tuple[dict[str, Step
 
 
 def _logged(orch, table: SignalTable) -> list[str]:
-    out = [f"{i}.{n}" for i in orch.instances for n in table.variables[i] if orch.logged(f"{i}.{n}")]
+    """The logged signals; a ``log.signals`` pattern that matches no signal is an error naming close ones."""
+    every = [f"{i}.{n}" for i in orch.instances for n in table.variables[i]]
+    for p in orch.log_patterns:
+        if not any(matches(s, p) for s in every + table.master):
+            raise CosimError(f"{orch.path}: log.signals: {p!r} matches no signal" + near(p, every + table.master))
+    out = [s for s in every if orch.logged(s)]
     return out + table.master

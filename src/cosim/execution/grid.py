@@ -8,6 +8,8 @@ import numpy as np
 
 from cosim.errors import CosimError
 
+MAX_STEPS = 100_000_000  # communication steps of a fixed-step run (about 2 hours at 60 µs a step)
+
 
 @dataclass
 class TimeGrid:
@@ -44,7 +46,11 @@ def fixed(orch, track=None, theta=None, track_pos=None) -> TimeGrid:
     a last step of h_last < h landing on the stop time, unless an FMU cannot change its step size.
     ``track``: the external inputs (values at times), sampled on the grid at ``theta`` of each step."""
     t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
-    n_full = int(math.floor((t1 - t0) / h + 1e-9))
+    n = (t1 - t0) / h
+    if n > MAX_STEPS:
+        raise CosimError(f"{orch.path}: step_size: {n:.3g} steps of {h:g} s over {t0:g}–{t1:g} s is more than "
+                         f"the {MAX_STEPS:.0e} a run may take; give a larger step or a shorter run")
+    n_full = int(math.floor(n + 1e-9))
     if n_full < 1:
         raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
     h_last = (t1 - t0) - n_full * h

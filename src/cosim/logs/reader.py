@@ -153,6 +153,21 @@ def epoch_ns(metadata: dict) -> int:
         return 0
 
 
+def _signal_names(metadata: dict, path) -> list[str]:
+    """The signal names a cosim log's ``/cosim`` channel declares; one line for an MCAP another
+    program wrote on that topic."""
+    from cosim.errors import CosimError
+
+    try:
+        names = json.loads(metadata["signals"])
+    except (KeyError, TypeError, ValueError):
+        names = None
+    if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+        raise CosimError(f"{path}: not a cosim log: its {TOPIC} channel does not declare cosim's signal list "
+                         f"(an MCAP file written by another program?)")
+    return names
+
+
 def _summary(path: Path, attachments: bool):
     """(names, metadata, attachments, report): from the summary when the file has one (report
     None), else by walking the records (the :class:`~cosim.logs.records.ScanReport` says how
@@ -170,13 +185,15 @@ def _summary(path: Path, attachments: bool):
                 raise ValueError("no summary")
             for ch in summary.channels.values():
                 if ch.topic == TOPIC:
-                    names = json.loads(ch.metadata["signals"])
+                    names = _signal_names(ch.metadata, path)
             for m in reader.iter_metadata():
                 meta[m.name] = dict(m.metadata)
             if attachments:
                 for a in reader.iter_attachments():
                     atts[a.name] = a.data
             return names, meta, atts, None
+        except CosimError:
+            raise
         except Exception:  # noqa: BLE001 - mcap raises many types for a truncated file: walk the records
             pass
     try:
@@ -195,7 +212,7 @@ def _scan_records(path: Path, attachments: bool):
     names, meta, atts, report = None, {}, {}, ScanReport()
     for rec in scan(path, report, messages=False):
         if isinstance(rec, Channel) and rec.topic == TOPIC and names is None:
-            names = json.loads(rec.metadata["signals"])
+            names = _signal_names(rec.metadata, path)
         elif isinstance(rec, Metadata):
             meta[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Attachment) and attachments:
@@ -225,7 +242,7 @@ def _messages_indexed(path: Path, start, end):
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
         cid = next(c.id for c in summary.channels.values() if c.topic == TOPIC)
-        size = 4 + 8 * (1 + len(json.loads(summary.channels[cid].metadata["signals"])))
+        size = 4 + 8 * (1 + len(_signal_names(summary.channels[cid].metadata, path)))
         if not summary.chunk_indexes:  # an unchunked file: records in sequence
             yield from _messages_streamed(path, start, end)
             return

@@ -8,9 +8,16 @@ import numpy as np
 from cosim.review import analysis
 from cosim.errors import CosimError
 from cosim.logs import read, stream, time_span
+from cosim.patterns import matches, near
 
 
 def stats_table(path, signals=None) -> list[dict]:
+    """min, max, RMS and samples of each signal matching ``signals`` (each pattern must match one)."""
+    if signals:
+        names = stream(path, signals=signals, warn=False).names
+        for p in signals:
+            if not any(matches(s, p) for s in names):
+                raise CosimError(f"{path}: --signals {p!r} matches no signal of the log" + near(p, names))
     data = read(path, signals=signals)
     rows = []
     for name, x in data.signals.items():

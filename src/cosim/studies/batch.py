@@ -105,12 +105,33 @@ class BatchResult:
         return self.out_dir / "summary.csv"
 
 
+MAX_RUNS = 1_000_000  # runs of one batch (counted before any is made)
+
+
+def _count(n: float, where: str) -> None:
+    """Refuse a batch dimension (or the whole batch) of more than MAX_RUNS runs, with the number."""
+    if n > MAX_RUNS:
+        raise CosimError(f"{where}: {n:.3g} runs is more than the {MAX_RUNS:.0e} a batch may have; split it "
+                         f"or use a coarser grid")
+
+
+def _distinct(values: list, where: str) -> list:
+    """An axis without repeats: the same run twice would race for one output folder."""
+    seen = set()
+    for v in values:
+        key = json.dumps(v, sort_keys=True)
+        if key in seen:
+            raise CosimError(f"{where}: the value {v!r} is given twice; give each grid value once")
+        seen.add(key)
+    return values
+
+
 def grid_values(spec, where: str) -> list:
     """A grid axis: a list of values or {"from", "to", "num"} / {"from", "to", "step"}."""
     if isinstance(spec, list):
         if not spec:
             raise CosimError(f"{where}: expected at least one value")
-        return spec
+        return _distinct(spec, where)
     if isinstance(spec, dict) and {"from", "to"} <= set(spec) and set(spec) <= {"from", "to", "num", "step"}:
         try:
             a, b = float(spec["from"]), float(spec["to"])
@@ -121,11 +142,16 @@ def grid_values(spec, where: str) -> list:
             num = spec["num"]
             if not isinstance(num, int) or isinstance(num, bool) or num < 1:
                 raise CosimError(f"{where}.num: expected a whole number of values >= 1, got {num!r}")
+            _count(num, f"{where}.num")
+            if not np.isfinite([a, b]).all() or (num > 1 and a == b):
+                raise CosimError(f"{where}: \"from\" and \"to\" must be finite and differ, got {a:g}, {b:g}")
             return [float(v) for v in np.linspace(a, b, num)]
         if "step" in spec and step > 0 and np.isfinite([a, b, step]).all():
             if b < a:
                 raise CosimError(f"{where}: \"to\" {b:g} is below \"from\" {a:g}: the axis would be empty")
-            n = int(np.floor((b - a) / step + 1e-9)) + 1
+            n = np.floor((b - a) / step + 1e-9) + 1
+            _count(n, where)
+            n = int(n)
             return [float(a + i * step) for i in range(n)]
     raise CosimError(f"{where}: expected a list of values or {{\"from\", \"to\", \"num\" or \"step\" > 0}}, "
                      f"got {spec!r}")
@@ -141,6 +167,7 @@ def sample_values(spec, where: str) -> list[dict]:
         raise CosimError(f"{where}.method: {method!r} is not one of lhs, random")
     if not isinstance(n, int) or n < 1:
         raise CosimError(f"{where}.n: expected a number of samples ≥ 1, got {n!r}")
+    _count(n, f"{where}.n")
     keys = list(spec["bounds"])
     lo, hi = [], []
     for k in keys:
@@ -188,9 +215,14 @@ def load(path, extra: dict | None = None) -> BatchSpec:
                                                                f"{path}: cases[{i}].critical_speed")
     grid = spec.get("grid", {})
     axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
+    n_grid = float(np.prod([float(len(v)) for v in axes.values()])) if axes else 1.0
+    n_sample = spec["sample"].get("n", 1) if isinstance(spec.get("sample"), dict) else 1
+    n_seeds = len(spec.get("seeds", [None]))
+    _count(len(cases) * n_grid * (n_sample if isinstance(n_sample, int) else 1) * n_seeds,
+           f"{path}: cases × grid × sample × seeds")
     grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
     samples = sample_values(spec["sample"], f"{path}: sample") if "sample" in spec else [{}]
-    seeds = spec.get("seeds", [None])
+    seeds = _distinct(spec.get("seeds", [None]), f"{path}: seeds")
     seed_parameter = spec.get("seed_parameter")
     track_spec = study_runs.check_track_spec(spec.get("track"), f"{path}: track")
     if seeds != [None] and track_spec is None and not seed_parameter and not any(case_track.values()):

@@ -14,6 +14,7 @@ the metrics it explains.
 from __future__ import annotations
 
 import ast
+import math
 import operator
 
 from cosim import orchestration as _orch
@@ -47,12 +48,16 @@ def parse(expr, base, where: str) -> ast.Expression:
     """Parse and check an expression against the base orchestration's instances and parameters."""
     if not isinstance(expr, str):
         raise CosimError(f"{where}: expected an expression such as \"2 * bogie1.b1**2 * p1l.k_x\", got {expr!r}")
+    if len(expr) > 10_000:
+        raise CosimError(f"{where}: an expression of {len(expr)} characters is too long (at most 10 000)")
     try:
         tree = ast.parse(expr, mode="eval")
-    except SyntaxError:
-        raise CosimError(f"{where}: {expr!r} is not an arithmetic expression of INSTANCE.PARAM") from None
-    pairs: list = []
-    _parameters(tree, where, pairs)
+        pairs: list = []
+        _parameters(tree, where, pairs)
+    except (SyntaxError, ValueError):
+        raise CosimError(f"{where}: {expr[:80]!r} is not an arithmetic expression of INSTANCE.PARAM") from None
+    except (RecursionError, MemoryError):
+        raise CosimError(f"{where}: the expression is nested too deep") from None
     for inst, param in pairs:
         if inst not in base.instances:
             raise CosimError(f"{where}: {inst}.{param}: no instance {inst!r}; instances are "
@@ -93,6 +98,13 @@ def evaluate(tree: ast.Expression, run_values: dict, base, where: str) -> float:
         return parameter(run_values, base, node.value.id, node.attr, where)
 
     try:
-        return float(ev(tree))
+        value = float(ev(tree))
     except ZeroDivisionError:
         raise CosimError(f"{where}: division by zero for the run with values {run_values}") from None
+    except (OverflowError, RecursionError):
+        raise CosimError(f"{where}: the value overflows (beyond ±1.8e308) for the run with values "
+                         f"{run_values}") from None
+    if not math.isfinite(value):
+        raise CosimError(f"{where}: the value is {value} for the run with values {run_values}; expected a "
+                         f"finite number")
+    return value

@@ -21,6 +21,7 @@ import numpy as np
 
 from cosim.errors import CosimError
 from cosim.tracks import Track
+from cosim.tracks.track import samples
 
 FRA_OMEGA_C = 0.8245
 FRA_K = 0.25
@@ -75,7 +76,7 @@ def irregular(spectrum: str = "fra", level="6", length: float = 5000.0, ds: floa
     gives no cross-level spectrum here, so its ``cl`` column is zero.
     """
     rng = np.random.default_rng(seed)
-    s = np.arange(int(round(length / ds)) + 1) * ds
+    s = np.arange(samples(length, ds, f"{spectrum} track") + 1) * ds
     cols = {}
     if spectrum == "fra":
         try:
@@ -110,6 +111,7 @@ def curve_transition(radius: float = 200.0, cant: float = 0.1, transition: float
         raise CosimError("curve: radius and transition must be > 0 m")
     sign = -1.0 if direction == "right" else 1.0
     total = lead + transition + curve
+    samples(total, ds, "curve")
     s = np.unique(np.concatenate([np.arange(0.0, total + ds / 2, ds), [lead, lead + transition, total]]))
     ramp = np.clip((s - lead) / transition, 0.0, 1.0)
     cols = {"y": np.zeros_like(s), "z": np.zeros_like(s), "cl": np.zeros_like(s), "gauge": np.zeros_like(s),
@@ -123,6 +125,7 @@ def lateral_kink(radius: float = 600.0, cant: float = 0.128, amplitude: float = 
     ``amplitude`` [m] up over span/2 and back over span/2 (gradient 2·amplitude/span = 0.0039 rad),
     starting at ``at`` [m], in a curve of ``radius`` [m] with ``cant`` [m] from the start."""
     sign = -1.0 if direction == "right" else 1.0
+    samples(length, ds, "kink")
     s = np.unique(np.concatenate([np.arange(0.0, length + ds / 2, ds), [at, at + span / 2, at + span]]))
     tri = amplitude * np.clip(1.0 - np.abs(s - at - span / 2) / (span / 2), 0.0, 1.0)
     cols = {"y": -sign * tri, "z": np.zeros_like(s), "cl": np.zeros_like(s), "gauge": np.zeros_like(s),

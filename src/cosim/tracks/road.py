@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.errors import CosimError
-from cosim.tracks.track import ISO8608_CLASSES, ISO8608_N0, Track
+from cosim.tracks.track import ISO8608_CLASSES, ISO8608_N0, Track, samples
 
 
 def step(height: float = 0.1, at: float = 0.0, length: float = 1000.0) -> Track:
@@ -17,6 +17,7 @@ def step(height: float = 0.1, at: float = 0.0, length: float = 1000.0) -> Track:
 def bump(height: float = 0.05, width: float = 2.0, at: float = 10.0, length: float = 200.0,
          ds: float = 0.01) -> Track:
     """A (1 − cos) bump of ``height`` [m] and ``width`` [m] starting at ``at`` [m]."""
+    samples(length, ds, "bump")
     s = np.unique(np.concatenate([np.arange(0.0, length + ds / 2, ds), [at, at + width, length]]))
     z = np.where((s >= at) & (s <= at + width), 0.5 * height * (1 - np.cos(2 * np.pi * (s - at) / width)), 0.0)
     return Track(s, {"z": z})
@@ -25,6 +26,7 @@ def bump(height: float = 0.05, width: float = 2.0, at: float = 10.0, length: flo
 def sine(amplitude: float = 0.02, wavelength: float = 10.0, length: float = 500.0, ds: float | None = None) -> Track:
     """z = amplitude · sin(2π s / wavelength)."""
     ds = ds or wavelength / 200.0
+    samples(length, ds, "sine")
     s = np.arange(0.0, length + ds / 2, ds)
     return Track(s, {"z": amplitude * np.sin(2 * np.pi * s / wavelength)})
 
@@ -41,7 +43,7 @@ def iso8608(road_class: str | None = "C", G: float | None = None, length: float 
         if road_class not in ISO8608_CLASSES:
             raise CosimError(f"ISO 8608 class {road_class!r}: expected one of {', '.join(ISO8608_CLASSES)}")
         G = ISO8608_CLASSES[road_class]
-    n_samples = int(round(length / ds))
+    n_samples = samples(length, ds, "ISO 8608 road")
     if n_max > 0.5 / ds:
         raise CosimError(f"n_max {n_max} cycle/m is above the Nyquist limit {0.5 / ds:g} of ds = {ds} m")
     dn = 1.0 / length

@@ -41,6 +41,24 @@ DERIVED_COLUMNS = {"speed": "forward speed V [m/s]",
 G_ACC = 9.80665
 
 
+MAX_SAMPLES = 50_000_000  # points of a generated track (400 MB per column)
+
+
+def samples(length: float, ds: float, what: str = "track") -> int:
+    """The number of points of a ``length`` [m] track sampled every ``ds`` [m], refused (one line
+    with the number) when it is not finite or above MAX_SAMPLES."""
+    import math
+
+    if not (math.isfinite(length) and length > 0 and math.isfinite(ds) and ds > 0):
+        raise CosimError(f"{what}: length {length:g} m and spacing {ds:g} m must be finite and > 0")
+    n = length / ds
+    if n > MAX_SAMPLES:
+        raise CosimError(f"{what}: {n:.3g} points ({length:g} m every {ds:g} m) is more than the "
+                         f"{MAX_SAMPLES:.0e} a generated track may have; give a shorter length or duration, "
+                         f"or a larger spacing")
+    return int(round(n))
+
+
 @dataclass
 class Track:
     distance: np.ndarray
