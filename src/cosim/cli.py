@@ -674,7 +674,10 @@ def entry() -> None:
     writes is closed by then, so the process flushes its streams and ends at once."""
     import os
 
+    from cosim.fmi.extract import remove_temporaries
+
     code = main()
+    remove_temporaries()  # os._exit skips atexit
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

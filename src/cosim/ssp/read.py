@@ -1,7 +1,7 @@
 """An SSP 1.0 archive read as an orchestration (see :mod:`cosim.ssp`)."""
 from __future__ import annotations
 
-import json
+import math
 import zipfile
 from pathlib import Path
 
@@ -9,6 +9,7 @@ from lxml import etree
 
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
+from cosim.files import parse_json
 from cosim.fmi.extract import extracted
 from cosim.ssp.format import ANNOTATION, COSIM_NS, NS, qname
 
@@ -35,6 +36,33 @@ def _value(p, where: str):
     raise CosimError(f"{where}: parameter {p.get('name')!r}: no Real, Integer, Boolean or String value")
 
 
+def _inside(dest: Path, member, where: str, what: str) -> Path:
+    """The file ``member`` names inside the extracted archive ``dest``; one line when it is absolute,
+    reaches outside the archive (``..``, a symlink) or is not a file there."""
+    if not isinstance(member, str) or not member or "://" in member or Path(member).is_absolute():
+        raise CosimError(f"{where}: {what} {str(member)[:80]!r} is not a file in the archive")
+    target = (dest / member).resolve()
+    if not target.is_relative_to(dest.resolve()) or not target.is_file():
+        raise CosimError(f"{where}: {what} {member[:80]!r} is not a file in the archive (everything an SSP "
+                         f"names must be inside it)")
+    return target
+
+
+def _time(exp, name: str, default, where: str):
+    """A DefaultExperiment time attribute [s] as a finite number (``default`` when absent)."""
+    text = exp.get(name) if exp is not None else None
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value):
+        raise CosimError(f"{where}: DefaultExperiment {name}: expected a finite number of seconds, got "
+                         f"{text[:40]!r}")
+    return value
+
+
 def to_raw(path) -> tuple[dict, Path]:
     """The orchestration dict of an SSP archive and the folder it was extracted to."""
     path = Path(path)
@@ -59,10 +87,8 @@ def to_raw(path) -> tuple[dict, Path]:
             if ctype != "application/x-fmu-sharedlibrary":
                 raise CosimError(f"{ssd}: Component {cname!r}: type {ctype!r}; expected an FMU "
                                  f"(application/x-fmu-sharedlibrary)")
-            src = c.get("source", "")
-            if "://" in src or not (dest / src).is_file():
-                raise CosimError(f"{ssd}: Component {cname!r}: source {src!r} is not a file in the archive")
-            instances[cname] = {"fmu": str(dest / src), "parameters": {}}
+            src = _inside(dest, c.get("source", ""), f"{ssd}: Component {cname!r}", "source")
+            instances[cname] = {"fmu": str(src), "parameters": {}}
 
         def bind(binding, where, component=None):
             src = binding.get("source")
@@ -89,10 +115,14 @@ def to_raw(path) -> tuple[dict, Path]:
                 bind(b, f"Component {c.get('name')!r}", component=c.get("name"))
 
         run_el = root.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/{{{COSIM_NS}}}Run", NS)
-        try:
-            run = json.loads(run_el.text) if run_el is not None else {}
-        except json.JSONDecodeError as e:
-            raise CosimError(f"{ssd}: annotation {ANNOTATION}: malformed JSON: {e.msg}") from None
+        run = parse_json(run_el.text or "", f"{ssd}: annotation {ANNOTATION}") if run_el is not None else {}
+        if not isinstance(run, dict):
+            raise CosimError(f"{ssd}: annotation {ANNOTATION}: expected a JSON object")
+        pairs = run.get("impedance_connections", [])
+        if not (isinstance(pairs, list) and all(isinstance(q, list) and len(q) == 2 and
+                                                all(isinstance(x, str) for x in q) for q in pairs)):
+            raise CosimError(f"{ssd}: annotation {ANNOTATION}: impedance_connections: expected a list of "
+                             f"[\"from\", \"to\"] pairs")
         system_inputs = {c.get("name") for c in system.findall("ssd:Connectors/ssd:Connector", NS)}
         connections = []
         for k, c in enumerate(system.findall("ssd:Connections/ssd:Connection", NS)):
@@ -118,8 +148,8 @@ def to_raw(path) -> tuple[dict, Path]:
             connections.append({"from": f"{a}.{c.get('startConnector')}", "to": f"{b}.{c.get('endConnector')}"})
 
     exp = root.find("ssd:DefaultExperiment", NS)
-    start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
-    stop = float(exp.get("stopTime", 1.0)) if exp is not None and exp.get("stopTime") else None
+    start = _time(exp, "startTime", 0.0, ssd)
+    stop = _time(exp, "stopTime", None, ssd)
     if stop is None:
         raise CosimError(f"{ssd}: DefaultExperiment: expected a stopTime")
     connections += [{"from": a, "to": b} for a, b in run.get("impedance_connections", [])]
@@ -132,7 +162,11 @@ def to_raw(path) -> tuple[dict, Path]:
         if key in run:
             raw[key] = run[key]
     if "track" in run:
-        raw["track"] = dict(run["track"], file=str(dest / run["track"]["file"]))
+        if not isinstance(run["track"], dict) or "file" not in run["track"]:
+            raise CosimError(f"{ssd}: annotation {ANNOTATION}: track: expected an object with a \"file\"")
+        raw["track"] = dict(run["track"], file=str(_inside(dest, run["track"]["file"], f"{ssd}: annotation "
+                                                                                       f"{ANNOTATION}: track",
+                                                           "file")))
     return raw, dest
 
 

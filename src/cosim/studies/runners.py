@@ -97,6 +97,9 @@ class ForkedWorker:
                 traceback.print_exc()
             finally:
                 try:
+                    from cosim.fmi.extract import remove_temporaries
+
+                    remove_temporaries()
                     sys.stderr.flush()
                 finally:
                     os._exit(code)

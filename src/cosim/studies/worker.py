@@ -131,6 +131,9 @@ def serve(one: bool = False) -> None:
 
 
 if __name__ == "__main__":
+    from cosim.fmi.extract import remove_temporaries
+
     serve(one="--one" in sys.argv)
+    remove_temporaries()
     sys.stderr.flush()
     os._exit(0)

@@ -41,6 +41,11 @@ DERIVED_COLUMNS = {"speed": "forward speed V [m/s]",
 G_ACC = 9.80665
 
 
+def _clip(text: str, n: int = 30) -> str:
+    """At most ``n`` characters of a file's text in an error: enough to find it, not to leak the file."""
+    return text if len(text) <= n else text[: n - 1] + "…"
+
+
 MAX_SAMPLES = 50_000_000  # points of a generated track (400 MB per column)
 
 
@@ -144,14 +149,14 @@ def read(path) -> Track:
             continue
         cells = line.split(",")
         if len(cells) != len(header):
-            raise CosimError(f"{path}: row {lineno}: expected {len(header)} values "
-                             f"({', '.join(header)}), got {len(cells)}")
+            raise CosimError(f"{path}: row {lineno}: expected {len(header)} values (one per column of the "
+                             f"header in row {header_line}), got {len(cells)}")
         row = []
         for j, x in enumerate(cells):
             try:
                 row.append(float(x))
             except ValueError:
-                raise CosimError(f"{path}: row {lineno}, column {header[j]!r}: expected a number, "
+                raise CosimError(f"{path}: row {lineno}, column {_clip(header[j])!r}: expected a number, "
                                  f"got {x.strip()[:30]!r}") from None
         rows.append(row)
         lines.append(lineno)
@@ -162,27 +167,27 @@ def read(path) -> Track:
         name, bracket, unit = h.partition("[")
         name, unit = name.strip(), unit.rstrip("]").strip()
         if not bracket or not unit:
-            raise CosimError(f"{path}: row {header_line}, column {j + 1} {h!r}: expected 'name [unit]'")
+            raise CosimError(f"{path}: row {header_line}, column {j + 1} {_clip(h)!r}: expected 'name [unit]'")
         allowed = COLUMN_UNITS.get(name, tuple(UNITS))
         if unit not in allowed:
-            raise CosimError(f"{path}: row {header_line}, column {h!r}: unknown unit {unit!r}; "
+            raise CosimError(f"{path}: row {header_line}, column {_clip(h)!r}: unknown unit {_clip(unit)!r}; "
                              f"expected one of {', '.join(allowed)}")
         if name in names:
-            raise CosimError(f"{path}: row {header_line}, column {h!r}: column {name!r} appears twice")
+            raise CosimError(f"{path}: row {header_line}, column {_clip(h)!r}: column {_clip(name)!r} appears twice")
         names.append(name)
         factors.append(UNITS[unit])
         units[name] = {"mm": "m", "mrad": "rad", "1/km": "1/m"}.get(unit, unit)
     if names[0] != "distance":
-        raise CosimError(f"{path}: row {header_line}: first column must be 'distance [m]', got {header[0]!r}")
+        raise CosimError(f"{path}: row {header_line}: first column must be 'distance [m]', got {_clip(header[0])!r}")
     data = np.array(rows) * np.array(factors)
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise CosimError(f"{path}: row {lines[i]}, column {header[j]!r}: expected a finite number, got {data[i, j]}")
+        raise CosimError(f"{path}: row {lines[i]}, column {_clip(header[j])!r}: expected a finite number, got {data[i, j]}")
     d = data[:, 0]
     if np.any(np.diff(d) < 0):
         k = int(np.argmax(np.diff(d) < 0)) + 1
-        raise CosimError(f"{path}: row {lines[k]}, column {header[0]!r}: distance must not decrease "
+        raise CosimError(f"{path}: row {lines[k]}, column {_clip(header[0])!r}: distance must not decrease "
                          f"({d[k]:g} after {d[k - 1]:g})")
     return Track(d, {n: data[:, j + 1] for j, n in enumerate(names[1:])}, units, meta, path)
 
