@@ -693,11 +693,15 @@ def _warning_line(message, category, filename, lineno, line=None) -> str:
 
 def _drop_stdout() -> None:
     """After a closed pipe: send what is still buffered for stdout nowhere (no second error at exit)."""
+    _drop_stream(sys.stdout)
+
+
+def _drop_stream(stream) -> None:
     import os
 
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        os.dup2(devnull, stream.fileno())
     except (OSError, ValueError):
         pass
 
@@ -745,7 +749,11 @@ def main(argv=None) -> int:
         return 130
     except BrokenPipeError:
         _drop_stdout()
-        print("cosim: error: the output pipe was closed before cosim had written everything", file=sys.stderr)
+        try:
+            print("cosim: error: the output pipe was closed before cosim had written everything", file=sys.stderr)
+            sys.stderr.flush()
+        except OSError:  # stderr is the same closed pipe (2>&1 | head): nothing more to say
+            _drop_stream(sys.stderr)
         return 2
     except OSError as e:
         print(_os_error_line(e), file=sys.stderr)

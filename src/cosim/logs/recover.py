@@ -17,8 +17,10 @@ from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from cosim.errors import CosimError
+from cosim.files import check_target
 from cosim.logs.reader import epoch_ns
 from cosim.logs.records import ScanReport, scan
+from cosim.logs.writer import lock
 
 
 @dataclass
@@ -30,6 +32,22 @@ class Recovered:
     messages: int
     last_time: float | None  # [s]
     report: ScanReport
+
+
+def _not_live(src: Path) -> None:
+    """Refuse a log that a live run is still writing (it holds the file's lock)."""
+    import os
+
+    try:
+        fd = os.open(src, os.O_RDONLY)
+    except OSError as e:
+        raise CosimError(f"{src}: cannot read the log: {e.strerror}") from None
+    try:
+        if not lock(fd):
+            raise CosimError(f"{src}: a live run is writing this log (it holds its lock); wait for the run to "
+                             f"end, or stop it, then recover")
+    finally:
+        os.close(fd)  # releases the lock taken
 
 
 def _writer_for(out: Path):
@@ -49,8 +67,8 @@ def recover(src, out) -> Recovered:
     src, out = Path(src), Path(out)
     if not src.is_file():
         raise CosimError(f"{src}: no such log file")
-    if out.exists() and out.resolve() == src.resolve():
-        raise CosimError(f"-o {out}: is the log being recovered; write to another file")
+    check_target(out, [(src, "the log being recovered")], "recovered log")
+    _not_live(src)
     report = ScanReport()
     records = scan(src, report)
     try:

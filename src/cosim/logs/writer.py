@@ -83,7 +83,7 @@ def partial_path(path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
-def _lock(fd: int) -> bool:
+def lock(fd: int) -> bool:
     """An exclusive lock on the open partial file (released when the process ends, however)."""
     try:
         import fcntl
@@ -106,7 +106,7 @@ def open_partial(path: Path):
         fd = os.open(part, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as e:
         raise CosimError(f"{path}: cannot write the log: {e.strerror}") from None
-    if not _lock(fd):
+    if not lock(fd):
         os.close(fd)
         raise CosimError(f"{path}: another run is writing this log ({part} is locked); choose another "
                          f"output or wait for it to finish")
@@ -126,7 +126,7 @@ def remove_stale_partial(path) -> bool:
     except FileNotFoundError:
         return False
     try:
-        if not _lock(fd):
+        if not lock(fd):
             return False
         part.unlink()
         return True
