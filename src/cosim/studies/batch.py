@@ -39,22 +39,26 @@ orchestration (:func:`cosim.studies.critical_speed.search`; keys ``min``, ``max`
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
+import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, RunInterrupted
 from cosim import schema
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
 from cosim.studies import runs as study_runs
-from cosim.studies.worker import RESULT, compute_metrics, write_json_durably
+from cosim.studies.worker import RESULT, compute_metrics, row_of, write_json_durably
 
 CRITICAL_SPEED_KEYS = {"min", "max", "points", "bracket", "tolerance", "stop_time", "disturbance", "signals", "workers"}
 # a critical-speed run's metrics: V_cr [m/s] and [km/h] (NaN when not bracketed), V_cr or the end of the
@@ -379,6 +383,45 @@ def finished_row(run_dir: Path, metrics_key: str, specs: list[dict]) -> dict | N
     return row
 
 
+@contextlib.contextmanager
+def _terminated_raises():
+    """SIGTERM (in the main thread) raises :class:`RunInterrupted` like SIGINT raises
+    KeyboardInterrupt: the runner stops its workers and the batch writes what finished."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise RunInterrupted("interrupted by SIGTERM", "SIGTERM")
+
+    saved = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, saved)
+
+
+def _folder_lock(out: Path):
+    """An exclusive lock on ``out/.batch.lock`` for as long as the returned file is open: one batch
+    per output folder (a second is refused, naming the first's process)."""
+    import fcntl
+
+    f = open(out / ".batch.lock", "a+")
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        pid = f.read().strip() or "?"
+        f.close()
+        raise CosimError(f"{out}: another batch (process {pid}) is running in this folder; wait for it, or "
+                         f"give another --out") from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    return f
+
+
 def execute(runs, payloads, runner, progress: bool = True, desc: str = "runs"):
     """Run the payloads not finished yet through ``runner``; returns (rows in order, skipped)."""
     from tqdm import tqdm
@@ -401,7 +444,10 @@ def execute(runs, payloads, runner, progress: bool = True, desc: str = "runs"):
                ncols=None if sized else columns(), nrows=None if sized else 24, dynamic_ncols=sized)
     plain = PlainCounter(len(runs), done, desc) if progress and not terminal and todo else None
 
+    got: dict[int, dict] = {}
+
     def on_row(row):
+        got[row["index"]] = row
         failed[0] += row["status"] != "ok"
         bar.set_postfix(failed=failed[0], refresh=False)
         bar.update(1)
@@ -409,7 +455,14 @@ def execute(runs, payloads, runner, progress: bool = True, desc: str = "runs"):
             plain.update(row["status"] != "ok")
 
     try:
-        new = runner.map([payloads[i] for i in todo], on_row)
+        with _terminated_raises():
+            new = runner.map([payloads[i] for i in todo], on_row)
+    except RunInterrupted as e:  # the rows finished so far go with it, for the summary
+        at = {p["index"]: k for k, p in enumerate(payloads)}
+        for index, row in got.items():
+            rows[at[index]] = row
+        e.rows = rows
+        raise
     finally:
         bar.close()
     for i, row in zip(todo, new):
@@ -422,6 +475,14 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
     """Run every unfinished run of ``batch``; write the summary; return the rows."""
     out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
     out.mkdir(parents=True, exist_ok=True)
+    lock = _folder_lock(out)
+    try:
+        return _run_locked(batch, out, workers, scheduler, retries, progress)
+    finally:
+        lock.close()
+
+
+def _run_locked(batch: BatchSpec, out: Path, workers: int, scheduler, retries: int, progress: bool) -> BatchResult:
     (out / "batch.json").write_text(json.dumps(batch.spec, indent=2))
     mk = batch.metrics_key
     payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
@@ -431,7 +492,20 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
             p["metrics_key"] = _metrics.key(batch.metrics + [{"critical_speed": p["critical_speed"]}])
     t0 = time.perf_counter()
     runner = make_runner(workers, scheduler, retries, log_dir=out / "workers")
-    rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
+    try:
+        rows, skipped = execute(batch.runs, payloads, runner, progress, desc=batch.path.stem)
+    except RunInterrupted as e:
+        rows = [r if r is not None else row_of(p, "interrupted", f"not finished: the batch was {e}", {}, None, 0,
+                                                None) for r, p in zip(e.rows, payloads)]
+        done = sum(r["status"] != "interrupted" for r in rows)
+        result = BatchResult(rows, out, 0, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0,
+                             batch.reference)
+        for r, row in zip(batch.runs, rows):
+            row["derived"] = r.extra.get("derived", {})
+        write_summary(result, batch.value_keys, batch.metric_names)
+        raise RunInterrupted(f"{e}: {done} of {len(rows)} runs finished, the summary of them is in "
+                             f"{out / 'summary.csv'}; run the batch again to finish the rest",
+                             e.signal_name) from None
     for r, row in zip(batch.runs, rows):
         row["derived"] = r.extra.get("derived", {})
     result = BatchResult(rows, out, skipped, sum(r["status"] != "ok" for r in rows), time.perf_counter() - t0,

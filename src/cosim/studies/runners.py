@@ -29,7 +29,7 @@ import time
 import traceback
 from pathlib import Path
 
-from cosim.studies.worker import RESULT, row_of, write_json_durably
+from cosim.studies.worker import RESULT, die_with_parent, row_of, write_json_durably
 
 WORKER = [sys.executable, "-m", "cosim.studies.worker"]
 
@@ -82,6 +82,7 @@ class ForkedWorker:
         if pid == 0:  # the worker: never returns into the runner
             code = 1
             try:
+                die_with_parent()
                 os.dup2(r_in, 0)
                 os.dup2(w_out, 1)
                 os.dup2(err, 2)
@@ -169,7 +170,7 @@ class LocalRunner:
         path = self._err_path(slot)
         err = open(path, "a") if path else subprocess.DEVNULL
         proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, text=True,
-                                bufsize=1)
+                                bufsize=1, preexec_fn=die_with_parent)
         if err is not subprocess.DEVNULL:
             err.close()
         self._procs[slot] = proc
@@ -251,7 +252,7 @@ def run_isolated(payload: dict, retries: int = 1) -> dict:
     reasons = []
     for attempt in range(1, retries + 2):
         proc = subprocess.run([*WORKER, "--one"], input=json.dumps({"payload": payload, "attempt": attempt}) + "\n",
-                              capture_output=True, text=True)
+                              capture_output=True, text=True, preexec_fn=die_with_parent)
         lines = proc.stdout.strip().splitlines()
         if proc.returncode == 0 and lines:
             return json.loads(lines[-1])

@@ -19,6 +19,24 @@ RESULT = "result.json"
 MARKER = "worker.json"
 
 
+def die_with_parent() -> None:
+    """Linux: this process gets SIGKILL when the process (thread) that started it ends, so a worker
+    never outlives its batch or its Dask worker, holding a run's log lock as an orphan.  Used as
+    ``preexec_fn`` and in a forked child; elsewhere nothing."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent died before the call: follow it now
+        os._exit(1)
+
+
 def write_json_durably(path: Path, data: dict) -> None:
     """Write ``data`` so that ``path`` holds either the old or the whole new content."""
     path = Path(path)
