@@ -112,7 +112,7 @@ BAD_TRACKS = {
     "decreasing": ("distance [m],y [m],z [m]\n0,0,0\n5,0,0\n4,0,0\n", "row 5, column 'distance [m]'"),
     "missing value": ("distance [m],y [m],z [m]\n0,0,0\n5,0\n", "row 4: expected 3 values"),
     "nan": ("distance [m],y [m],z [m]\n0,0,0\n5,nan,0\n", "row 4, column 'y [m]'"),
-    "unit": ("distance [m],y [furlong],z [m]\n0,0,0\n5,0,0\n", "column 'y [furlong]': unknown unit"),
+    "unit": ("distance [m],y [furlong],z [m]\n0,0,0\n5,0,0\n", "column 2 ('y'): unknown unit"),
     "text": ("distance [m],y [m],z [m]\n0,0,0\n5,abc,0\n", "row 4, column 'y [m]': expected a number"),
     "no column": ("distance [m],z [m]\n0,0\n500,0\n", "has no column 'y'"),
 }

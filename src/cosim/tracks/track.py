@@ -129,8 +129,33 @@ COLUMN_UNITS = {"distance": ("m",), "z": ("m", "mm"), "y": ("m", "mm"), "cl": ("
                 "gauge": ("m", "mm"), "cant": ("m", "mm"), "curvature": ("1/m", "1/km")}
 
 
+def _header(path, header: list[str], row: int):
+    """(names, SI units, factors) of a track header ``name [unit],…``; errors name the column by
+    number, never echoing the file's text."""
+    names, units, factors = [], {}, []
+    for j, h in enumerate(header):
+        name, bracket, unit = h.partition("[")
+        name, unit = name.strip(), unit.rstrip("]").strip()
+        if not bracket or not unit or not name:
+            raise CosimError(f"{path}: row {row}, column {j + 1}: expected a header 'name [unit]' such as "
+                             f"'distance [m]' or 'z [mm]'")
+        allowed = COLUMN_UNITS.get(name, tuple(UNITS))
+        if unit not in allowed:
+            raise CosimError(f"{path}: row {row}, column {j + 1} ({_clip(name, 20)!r}): unknown unit; expected "
+                             f"one of {', '.join(allowed)}")
+        if name in names:
+            raise CosimError(f"{path}: row {row}, column {j + 1}: column {_clip(name, 20)!r} appears twice")
+        names.append(name)
+        factors.append(UNITS[unit])
+        units[name] = {"mm": "m", "mrad": "rad", "1/km": "1/m"}.get(unit, unit)
+    if names[0] != "distance":
+        raise CosimError(f"{path}: row {row}, column 1: first column must be 'distance [m]'")
+    return names, units, factors
+
+
 def read(path) -> Track:
-    """Read a track CSV; errors name the file, the row (file line) and the column."""
+    """Read a track CSV; errors name the file, the row (file line) and the column (never more of
+    the file's text than a column name)."""
     path = Path(path)
     text = read_text(path, "track file")
     meta, header, rows, lines = {}, None, [], []
@@ -145,6 +170,7 @@ def read(path) -> Track:
             continue
         if header is None:
             header = [h.strip() for h in line.split(",")]
+            names, units, factors = _header(path, header, lineno)
             header_line = lineno
             continue
         cells = line.split(",")
@@ -156,38 +182,22 @@ def read(path) -> Track:
             try:
                 row.append(float(x))
             except ValueError:
-                raise CosimError(f"{path}: row {lineno}, column {_clip(header[j])!r}: expected a number, "
-                                 f"got {x.strip()[:30]!r}") from None
+                raise CosimError(f"{path}: row {lineno}, column {_clip(header[j], 24)!r}: expected a "
+                                 f"number") from None
         rows.append(row)
         lines.append(lineno)
     if header is None or len(rows) < 2:
         raise CosimError(f"{path}: expected a header 'distance [m],z [m],...' and at least two rows")
-    names, units, factors = [], {}, []
-    for j, h in enumerate(header):
-        name, bracket, unit = h.partition("[")
-        name, unit = name.strip(), unit.rstrip("]").strip()
-        if not bracket or not unit:
-            raise CosimError(f"{path}: row {header_line}, column {j + 1} {_clip(h)!r}: expected 'name [unit]'")
-        allowed = COLUMN_UNITS.get(name, tuple(UNITS))
-        if unit not in allowed:
-            raise CosimError(f"{path}: row {header_line}, column {_clip(h)!r}: unknown unit {_clip(unit)!r}; "
-                             f"expected one of {', '.join(allowed)}")
-        if name in names:
-            raise CosimError(f"{path}: row {header_line}, column {_clip(h)!r}: column {_clip(name)!r} appears twice")
-        names.append(name)
-        factors.append(UNITS[unit])
-        units[name] = {"mm": "m", "mrad": "rad", "1/km": "1/m"}.get(unit, unit)
-    if names[0] != "distance":
-        raise CosimError(f"{path}: row {header_line}: first column must be 'distance [m]', got {_clip(header[0])!r}")
     data = np.array(rows) * np.array(factors)
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise CosimError(f"{path}: row {lines[i]}, column {_clip(header[j])!r}: expected a finite number, got {data[i, j]}")
+        raise CosimError(f"{path}: row {lines[i]}, column {_clip(header[j], 24)!r}: expected a finite number, "
+                         f"got {data[i, j]}")
     d = data[:, 0]
     if np.any(np.diff(d) < 0):
         k = int(np.argmax(np.diff(d) < 0)) + 1
-        raise CosimError(f"{path}: row {lines[k]}, column {_clip(header[0])!r}: distance must not decrease "
+        raise CosimError(f"{path}: row {lines[k]}, column {_clip(header[0], 24)!r}: distance must not decrease "
                          f"({d[k]:g} after {d[k - 1]:g})")
     return Track(d, {n: data[:, j + 1] for j, n in enumerate(names[1:])}, units, meta, path)
 
