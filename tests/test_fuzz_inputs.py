@@ -1,6 +1,7 @@
-"""Property test of the loaders (issue 15): thousands of mutated orchestrations, track files and
-``--set`` strings end in a loaded run or in a one-line :class:`CosimError`, never in another
-exception (which the command line would print as a traceback).
+"""Property test of the loaders (issues 15 and 28): thousands of mutated orchestrations, track files,
+``--set`` strings, SSP archives, FMU zips and batch files end in a loaded run or in a one-line
+:class:`CosimError`, never in another exception (which the command line would print as a traceback),
+and a loaded SSP never names a file outside its archive.
 
 The mutations start from the shipped orchestrations and tracks; hypothesis chooses where and
 how (a value replaced by any JSON value, a key deleted or added, a track cell or line changed,
@@ -166,3 +167,151 @@ def test_mutated_track_files_read_or_are_refused_in_one_line(tmp_path_factory):
 
     check()
     _both(seen)
+
+
+FEW = settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+NASTY = ["../x.fmu", "/etc/passwd", "resources/../../x.fmu", "abc", "1e400", "nan", "-1", "", "0",
+         "resources/mass.fmu", "application/x-fmu-sharedlibrary", "2.0", "3.0", "{", "[]"]
+ZIP_NAMES = ["../evil.txt", "/abs.txt", "a/../../b.txt", "resources/../../c.txt", "C:/d.txt", "resources/x.fmu"]
+
+
+def _few_both(seen: dict) -> None:
+    assert seen["refused"] + seen["loaded"] >= 150 and seen["refused"] > 15 and seen["loaded"] > 3, seen
+
+
+def _mutate_xml(text: bytes, data) -> bytes:
+    """An XML document with attributes replaced or removed, elements removed or doubled, or its
+    cosim annotation's JSON mutated."""
+    from lxml import etree
+
+    root = etree.fromstring(text)
+    for _ in range(data.draw(st.integers(1, 3))):
+        nodes = list(root.iter())
+        node = data.draw(st.sampled_from(nodes))
+        op = data.draw(st.sampled_from(["attr", "drop_attr", "drop", "double", "text"]))
+        if op == "attr":
+            name = data.draw(st.sampled_from(sorted(node.attrib) or ["name"]))
+            node.set(name, data.draw(st.sampled_from(NASTY) | st.text(alphabet="abc./01e-+", max_size=8)))
+        elif op == "drop_attr" and node.attrib:
+            del node.attrib[data.draw(st.sampled_from(sorted(node.attrib)))]
+        elif op in ("drop", "double") and node.getparent() is not None:
+            parent = node.getparent()
+            if op == "drop":
+                parent.remove(node)
+            else:
+                parent.append(copy.deepcopy(node))
+        elif op == "text" and node.text and node.text.strip().startswith("{"):
+            try:
+                node.text = json.dumps(_mutate(json.loads(node.text), data))
+            except ValueError:
+                node.text = "{"
+    return etree.tostring(root)
+
+
+def _zip(path, members: dict, data) -> None:
+    """Write ``members`` as a zip, perhaps with a hostile member added or one left out."""
+    import zipfile
+
+    members = dict(members)
+    if data.draw(st.booleans()) and data.draw(st.booleans()):
+        members[data.draw(st.sampled_from(ZIP_NAMES))] = b"x"
+    if data.draw(st.integers(0, 9)) == 0:
+        members.pop(data.draw(st.sampled_from(sorted(members))))
+    with zipfile.ZipFile(path, "w") as z:
+        for name, blob in members.items():
+            z.writestr(name, blob)
+    if data.draw(st.integers(0, 9)) == 0:  # a truncated download
+        blob = path.read_bytes()
+        path.write_bytes(blob[: data.draw(st.integers(0, len(blob)))])
+
+
+@pytest.fixture()
+def extract_cache(tmp_path, monkeypatch):
+    """Mutated archives are unzipped into a cache of the test's own."""
+    monkeypatch.setenv("COSIM_EXTRACT_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def _members(path) -> dict:
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        return {n: z.read(n) for n in z.namelist()}
+
+
+def test_mutated_ssp_archives_load_or_are_refused_and_stay_inside(built_fmus, tmp_path, extract_cache):
+    from cosim.ssp import read as ssp_read
+    from cosim.ssp import write as ssp_write
+
+    ssp = ssp_write.export(ORCH / "quarter_car_passive.json", tmp_path / "q.ssp")
+    members, seen = _members(ssp), {"refused": 0, "loaded": 0}
+
+    @FEW
+    @given(data=st.data())
+    def check(data):
+        p = tmp_path / "m.ssp"
+        _zip(p, dict(members, **{"SystemStructure.ssd": _mutate_xml(members["SystemStructure.ssd"], data)}), data)
+        try:
+            orch = ssp_read.load(p)
+            track_source(orch)
+        except CosimError as e:
+            assert "\n" not in str(e).strip(), str(e)
+            seen["refused"] += 1
+        else:
+            seen["loaded"] += 1
+            for info in orch.fmus.values():  # everything it runs is inside the extracted archive
+                assert extract_cache.resolve() in info.path.resolve().parents, info.path
+            if orch.track:
+                assert extract_cache.resolve() in orchestration.track_file(orch).resolve().parents
+
+    check()
+    _few_both(seen)
+
+
+def test_mutated_fmu_zips_load_or_are_refused_in_one_line(built_fmus, bases, tmp_path, extract_cache):
+    members, seen = _members(built_fmus["mass"]), {"refused": 0, "loaded": 0}
+    raw = copy.deepcopy(bases["quarter_car_parallel_inerter.json"])
+    raw["instances"]["body"]["fmu"] = str(tmp_path / "m.fmu")
+    orch_path = tmp_path / "o.json"
+    orch_path.write_text(json.dumps(raw))
+
+    @FEW
+    @given(data=st.data())
+    def check(data):
+        md = _mutate_xml(members["modelDescription.xml"], data) if data.draw(st.booleans()) else \
+            members["modelDescription.xml"]
+        _zip(tmp_path / "m.fmu", dict(members, **{"modelDescription.xml": md}), data)
+        _load_or_refuse(orch_path, seen)
+
+    check()
+    _few_both(seen)
+
+
+BATCHES = ["batch_quarter_car_inerter.json", "batch_001_table2.json", "batch_quarter_car_layouts.json"]
+
+
+def test_mutated_batch_files_load_or_are_refused_in_one_line(built_fmus, tmp_path):
+    from cosim.studies import batch
+
+    raws = {}
+    for name in BATCHES:
+        raw = json.loads((ORCH / name).read_text())
+        raw["orchestration"] = str(ORCH / raw["orchestration"])
+        raws[name] = raw
+    seen = {"refused": 0, "loaded": 0}
+
+    @FEW
+    @given(name=st.sampled_from(BATCHES), data=st.data())
+    def check(name, data):
+        p = tmp_path / "b.json"
+        p.write_text(json.dumps(_mutate(raws[name], data)))
+        try:
+            batch.load(p)
+        except CosimError as e:
+            assert "\n" not in str(e).strip(), str(e)
+            seen["refused"] += 1
+        else:
+            seen["loaded"] += 1
+
+    check()
+    _few_both(seen)

@@ -106,7 +106,8 @@ class FmuInfo:
         try:
             md = read_model_description(str(path))
         except Exception as e:  # noqa: BLE001 - any unreadable archive is the user's file
-            raise CosimError(f"{path}: not a readable FMU ({e})") from None
+            why = " ".join(str(e).split())  # fmpy's schema errors run over several lines
+            raise CosimError(f"{path}: not a readable FMU ({why[:300]})") from None
         if md.fmiVersion not in ("2.0", "3.0"):
             raise CosimError(f"{path}: cosim runs FMI 2.0 and 3.0 co-simulation FMUs; this is FMI {md.fmiVersion}")
         if md.coSimulation is None:
