@@ -131,7 +131,8 @@ def _cmd_vehicle(args) -> int:
     if args.stop_time:
         orch["stop_time"] = args.stop_time
         orch["track"].pop("run_length", None)
-    out = write_text(args.output, json.dumps(orch, indent=2) + "\n", what="orchestration")
+    inputs = [(args.design, "the design file read")] if getattr(args, "design", None) else []
+    out = write_text(args.output, json.dumps(orch, indent=2) + "\n", inputs, "orchestration")
     print(f"wrote {out}: {len(orch['instances'])} FMU instances, {len(orch['connections'])} connections")
     return 0
 
