@@ -384,9 +384,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _number(kind=float, low: float = 0.0, inclusive: bool = False):
+def _number(kind=float, low: float = 0.0, inclusive: bool = False, high: float = math.inf):
     """An argparse type: a finite ``kind`` above ``low`` (or at least ``low`` when inclusive; any
-    finite number for low = -inf)."""
+    finite number for low = -inf) and at most ``high``."""
     def parse(text: str):
         import math
 
@@ -398,6 +398,8 @@ def _number(kind=float, low: float = 0.0, inclusive: bool = False):
         if not math.isfinite(v) or v < low or (v == low and not inclusive):
             raise argparse.ArgumentTypeError("expected a finite number" + (
                 f" {'>=' if inclusive else '>'} {low:g}" if math.isfinite(low) else "") + f", got {text}")
+        if v > high:
+            raise argparse.ArgumentTypeError(f"expected at most {high:g}, got {text}")
         return v
     parse.__name__ = "positive number" if kind is float else "integer"
     return parse
@@ -406,6 +408,7 @@ def _number(kind=float, low: float = 0.0, inclusive: bool = False):
 POSITIVE = _number()
 NON_NEGATIVE = _number(low=0.0, inclusive=True)
 COUNT = _number(int, 1, inclusive=True)
+WORKERS = _number(int, 1, inclusive=True, high=256)  # processes on one machine
 FINITE = _number(low=-math.inf, inclusive=True)
 
 
@@ -486,7 +489,7 @@ def parser() -> argparse.ArgumentParser:
                                        "four-axle (003), restrained-wheelset")
     w.add_argument("kind", choices=["train", "four-axle", "restrained-wheelset"])
     w.add_argument("-o", "--output", required=True)
-    w.add_argument("--cars", type=COUNT, default=1, help="train: number of cars")
+    w.add_argument("--cars", type=_number(int, 1, inclusive=True, high=100), default=1, help="train: number of cars")
     w.add_argument("--layout", help="train: S1, S2, MS1 (002 Table 4), S1-T4, S2-T5, MS1-T5, or LAYOUT@Q_LOC "
                                     "items joined by '+' with the paper's Table 3 values (S2@Q_sx, MS1@Q_sy); "
                                     "four-axle: S1, S1_a, S1_b, S2, S3, S4")
@@ -525,7 +528,7 @@ def parser() -> argparse.ArgumentParser:
     sy.add_argument("function", nargs="?", help="'N / D': coefficients of s, highest power first, e.g. "
                                                  "'180.917 1.699e6 5.04e4 / 1 1054 9.891e6'")
     sy.add_argument("--from-log", metavar="RIG.mcap", help="fit Y(s) to a rig log's measured F/x first")
-    sy.add_argument("--order", type=_number(int, 0), default=2, help="degree of the fitted Y(s) (default 2)")
+    sy.add_argument("--order", type=_number(int, 0, high=20), default=2, help="degree of the fitted Y(s) (default 2)")
     sy.add_argument("--displacement", default="rig.x", help="with --from-log: the displacement signal")
     sy.add_argument("--force", default="rig.load_cell", help="with --from-log: the force signal")
     sy.add_argument("--electrical", action="store_true",
@@ -543,10 +546,10 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("orchestration")
     q.add_argument("--min", type=POSITIVE, default=10.0, help="lowest speed [m/s]")
     q.add_argument("--max", type=POSITIVE, default=150.0, help="highest speed [m/s]")
-    q.add_argument("--points", type=_number(int, 2, inclusive=True), default=6,
+    q.add_argument("--points", type=_number(int, 2, inclusive=True, high=1000), default=6,
                    help="coarse grid of speeds before narrowing")
     q.add_argument("--bracket", type=POSITIVE, default=0.005, help="relative bracket width to stop at")
-    q.add_argument("--workers", type=COUNT, help="parallel processes (default: CPUs, at most 4)")
+    q.add_argument("--workers", type=WORKERS, help="parallel processes (default: CPUs, at most 4)")
     options.add_arguments(q, "sets")
     q.add_argument("--disturb", metavar="INSTANCE.PARAM=VALUE", help="initial disturbance (default: first "
                    "wheelset y0=0.003)")
@@ -579,7 +582,7 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("log")
     m.add_argument("--signals", nargs="+", required=True, help="signals (or glob patterns), e.g. '*.top.z.v'")
     m.add_argument("--start", type=FINITE, default=None, help="use the response from this time on [s]")
-    m.add_argument("--levels", type=COUNT, default=4, help="sampling-rate levels (each decimates by 8)")
+    m.add_argument("--levels", type=_number(int, 1, inclusive=True, high=12), default=4, help="sampling-rate levels (each decimates by 8)")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=_cmd_modes)
 
@@ -651,7 +654,7 @@ def parser() -> argparse.ArgumentParser:
         s = sub.add_parser(name, help=helptext)
         s.add_argument("batch" if name == "batch" else "opt", metavar=f"{name.upper()}.json")
         s.add_argument("-o", "--out", help="output folder (default out/<file name>)")
-        s.add_argument("-j", "--workers", type=COUNT, default=2, help="local worker processes")
+        s.add_argument("-j", "--workers", type=WORKERS, default=2, help="local worker processes")
         s.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)")
         s.add_argument("--no-progress", action="store_true", help="no progress bar")
         options.add_arguments(s, "tolerance", "max_step")  # every run by tolerance: the runs' step.tolerance

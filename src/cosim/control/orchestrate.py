@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.control import lq
+from cosim import orchestration as _orch
 from cosim.errors import CosimError
 from cosim.files import check_target, read_json, write_text
 
@@ -30,7 +31,8 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     from the masses and tyre of the orchestration; writes the orchestration with them to ``out``."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    check_target(out, [(path, "the orchestration read")], "orchestration")
+    inputs = _orch.files_of(path, raw)
+    check_target(out, inputs, "orchestration")
     ctrl = raw.get("instances", {}).get(controller)
     if ctrl is None or ctrl.get("fmu") != "controller":
         raise CosimError(f"{path}: instances.{controller}: expected a 'controller' FMU instance "
@@ -65,5 +67,6 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     params.update({n: round(v, 4) for n, v in gains.as_parameters().items()})
     ctrl["description"] = (f"{law} gains from cosim design lq: weights tyre {weights[0]:g}, working space "
                            f"{weights[1]:g} 1/s^4 on m_s {car.m_s:g} kg, m_u {car.m_u:g} kg, k_t {car.k_t:g} N/m")
-    write_text(out, json.dumps(raw, indent=2) + "\n", [(path, "the orchestration read")], "orchestration")
+    _orch.relocate(raw, path, out)
+    write_text(out, json.dumps(raw, indent=2) + "\n", inputs, "orchestration")
     return gains, params

@@ -118,16 +118,14 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     incomplete log gives an :class:`IncompleteLogWarning`."""
     from cosim.errors import CosimError
 
-    path = Path(path)
-    if not path.exists():
-        raise CosimError(f"log file {path} does not exist")
-    if path.is_dir():
-        raise CosimError(f"{path}: is a folder; expected an MCAP log file")
+    path = log_file(path)
     names, meta, atts, report = _summary(path, attachments)
     epoch = epoch_ns(meta)  # log times are wall-clock: the epoch plus the simulated time
     start = None if t_range is None or t_range[0] is None else epoch + int(round(t_range[0] * 1e9))
     end = None if t_range is None or t_range[1] is None else epoch + int(round(t_range[1] * 1e9))
     has_summary = report is None
+    if names is None and report is not None and report.damaged:
+        raise _damaged(path, report.damaged[0])
     if names is None:
         raise CosimError(f"{path}: not a cosim log (no {TOPIC} channel)")
     status = LogStatus.of(meta, has_summary, None if has_summary else report.ending(path.name))
@@ -142,6 +140,21 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     raw = _messages_indexed(path, start, end) if has_summary else _messages_streamed(path, start, end)
     log.chunks = _batches(raw, dtype, keep, chunk_messages)
     return log
+
+
+def log_file(path) -> Path:
+    """``path`` as a Path when it names a regular file; one line otherwise (a FIFO or a device
+    would block or never end)."""
+    from cosim.errors import CosimError
+
+    path = Path(path)
+    if not path.exists():
+        raise CosimError(f"log file {path} does not exist")
+    if path.is_dir():
+        raise CosimError(f"{path}: is a folder; expected an MCAP log file")
+    if not path.is_file():
+        raise CosimError(f"{path}: not a regular file; expected an MCAP log file")
+    return path
 
 
 def epoch_ns(metadata: dict) -> int:
@@ -345,6 +358,7 @@ def time_span(path) -> tuple[float, float, int]:
     one (no message is read), else by streaming only the times."""
     from mcap.reader import make_reader
 
+    path = log_file(path)
     try:
         with open(path, "rb") as f:
             summary = make_reader(f).get_summary()

@@ -49,15 +49,23 @@ class DamagedChunk(Exception):
         self.offset = offset
 
 
+MAX_CHUNK = 256 * 2**20  # [bytes] uncompressed; cosim writes 256 KiB chunks, mcap's default is 1 MiB
+
+
 def _decompress(chunk: Chunk) -> bytes:
+    """A chunk's records, never more than it declares (a chunk claiming more than MAX_CHUNK, or
+    inflating past its declared size, is treated as damaged by the caller)."""
+    if chunk.uncompressed_size > MAX_CHUNK:
+        raise ValueError("declares more than MAX_CHUNK")
     if chunk.compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(chunk.data)
+        return lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=chunk.uncompressed_size + 1)
     if chunk.compression == "zstd":
         import zstandard
 
-        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
+        with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data)) as r:
+            return r.read(chunk.uncompressed_size + 1)
     return chunk.data
 
 

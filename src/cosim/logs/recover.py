@@ -66,7 +66,7 @@ def recover(src, out) -> Recovered:
     """Rewrite the MCAP file ``src`` as a whole, indexed MCAP file ``out`` (which must not exist)."""
     src, out = Path(src), Path(out)
     if not src.is_file():
-        raise CosimError(f"{src}: no such log file")
+        raise CosimError(f"{src}: no such log file" + ("" if not src.exists() else " (not a regular file)"))
     check_target(out, [(src, "the log being recovered")], "recovered log")
     _not_live(src)
     report = ScanReport()

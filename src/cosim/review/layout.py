@@ -167,9 +167,13 @@ _KIND_OF_MODEL = {"CosimMass": "mass", "CosimStrut": "strut", "CosimTyre": "tyre
 def write(source, out) -> tuple[Path, int]:
     """Generate the layout of an orchestration (.json) or log (.mcap) into ``out``; returns (out, plots)."""
     source, out = Path(source), Path(out)
-    from cosim.files import check_target, write_text
+    from cosim.files import check_target, read_json, write_text
 
     inputs = [(source, "the file the layout is made from")]
+    if source.suffix != ".mcap" and source.is_file():
+        from cosim.orchestration import files_of
+
+        inputs += files_of(source, read_json(source, "orchestration"))[1:]
     check_target(out, inputs, "layout")
     kinds, groups = _from_log(source) if source.suffix == ".mcap" else _from_orchestration(source)
     doc = layout(kinds, groups)

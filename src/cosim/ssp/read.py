@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import zipfile
+import zlib
 from pathlib import Path
 
 from lxml import etree
@@ -14,11 +15,22 @@ from cosim.fmi.extract import extracted
 from cosim.ssp.format import ANNOTATION, COSIM_NS, NS, qname
 
 
+MAX_XML = 64 * 2**20  # [bytes] an SSD or SSV, uncompressed
+_PARSER = etree.XMLParser(resolve_entities=False, no_network=True)  # no entity expansion, no fetching
+
+
 def _parse(z: zipfile.ZipFile, member: str, where: str):
     try:
-        return etree.fromstring(z.read(member))
+        size = z.getinfo(member).file_size
     except KeyError:
         raise CosimError(f"{where}: the archive has no {member}") from None
+    if size > MAX_XML:
+        raise CosimError(f"{where}: {member} is {size / 2**20:.0f} MiB uncompressed; at most "
+                         f"{MAX_XML // 2**20} MiB is read")
+    try:
+        return etree.fromstring(z.read(member), _PARSER)
+    except (zipfile.BadZipFile, zlib.error, EOFError) as e:
+        raise CosimError(f"{where}: {member}: cannot be read from the archive ({e})") from None
     except etree.XMLSyntaxError as e:
         raise CosimError(f"{where}: {member}: malformed XML: {e}") from None
 
@@ -68,6 +80,8 @@ def to_raw(path) -> tuple[dict, Path]:
     path = Path(path)
     if not path.exists():
         raise CosimError(f"SSP file {path} does not exist")
+    if not path.is_file():
+        raise CosimError(f"{path}: not a regular file; expected an SSP archive")
     if not zipfile.is_zipfile(path):
         raise CosimError(f"{path}: not an SSP archive (expected a zip with SystemStructure.ssd)")
     with zipfile.ZipFile(path) as z:

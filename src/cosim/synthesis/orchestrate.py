@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from cosim import orchestration as _orch
 from cosim.errors import CosimError
 from cosim.files import check_target, read_json, write_text
 
@@ -16,7 +17,8 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
     write the orchestration to ``out``.  Returns what was set, as text."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    check_target(out, [(path, "the orchestration read")], "orchestration")
+    inputs = _orch.files_of(path, raw)
+    check_target(out, inputs, "orchestration")
     spec = raw.get("instances", {}).get(instance)
     want = "strut" if values is not None else "mechatronic"
     if spec is None or spec.get("fmu") != want:
@@ -31,5 +33,6 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
         params["circuit1"] = network
         params.pop("schedule", None)
         done = f"{instance}.circuit1 = {network!r}"
-    write_text(out, json.dumps(raw, indent=2) + "\n", [(path, "the orchestration read")], "orchestration")
+    _orch.relocate(raw, path, out)
+    write_text(out, json.dumps(raw, indent=2) + "\n", inputs, "orchestration")
     return done
