@@ -68,6 +68,15 @@ def expand_layout(text: str) -> str:
     return LAYOUTS.get(text.strip(), text)
 
 
+MAX_TOKENS = 400  # symbols of a network expression (elements, operators, parentheses)
+
+
+def _q(text: str, n: int = 40) -> str:
+    """The network text quoted in an error, clipped to ``n`` characters."""
+    r = repr(text)
+    return r if len(r) <= n else r[: n - 1] + "…"
+
+
 def parse(text: str, letters: str = "kcb", layouts: dict | None = None):
     """Parse a network expression into a tree of Element / Combination.
 
@@ -80,14 +89,16 @@ def parse(text: str, letters: str = "kcb", layouts: dict | None = None):
         if not m:
             if src[pos:].strip() == "":
                 break
-            raise NetworkError(f"network {text!r}: unexpected {src[pos:].strip()[:10]!r} at column {pos + 1}")
+            raise NetworkError(f"network {_q(text)}: unexpected {src[pos:].strip()[:10]!r} at column {pos + 1}")
         tokens.append(m.group(1))
         pos = m.end()
     if not tokens:
         raise NetworkError("network is empty; expected e.g. 'k || c || b'")
+    if len(tokens) > MAX_TOKENS:
+        raise NetworkError(f"network {_q(text)}: {len(tokens)} symbols; expected at most {MAX_TOKENS}")
     tree, i = _parse_expr(tokens, 0, text, letters)
     if i != len(tokens):
-        raise NetworkError(f"network {text!r}: unexpected {tokens[i]!r}")
+        raise NetworkError(f"network {_q(text)}: unexpected {tokens[i]!r}")
     return tree
 
 
@@ -99,7 +110,7 @@ def _parse_expr(tokens, i, text, letters):
     while i < len(tokens) and tokens[i] in ("+", "||"):
         this = "series" if tokens[i] == "+" else "parallel"
         if op is not None and this != op:
-            raise NetworkError(f"network {text!r}: mixing '+' and '||' needs parentheses")
+            raise NetworkError(f"network {_q(text)}: mixing '+' and '||' needs parentheses")
         op = this
         node, i = _parse_atom(tokens, i + 1, text, letters)
         parts.append(node)
@@ -110,18 +121,18 @@ def _parse_expr(tokens, i, text, letters):
 
 def _parse_atom(tokens, i, text, letters):
     if i >= len(tokens):
-        raise NetworkError(f"network {text!r}: ends where an element was expected")
+        raise NetworkError(f"network {_q(text)}: ends where an element was expected")
     tok = tokens[i]
     if tok == "(":
         node, i = _parse_expr(tokens, i + 1, text, letters)
         if i >= len(tokens) or tokens[i] != ")":
-            raise NetworkError(f"network {text!r}: missing ')'")
+            raise NetworkError(f"network {_q(text)}: missing ')'")
         return node, i + 1
     if tok[0] not in letters:
         kinds = {"k": "k (spring)", "c": "c (damper)", "b": "b (inerter)", "R": "R (resistor)",
                  "L": "L (inductor)", "C": "C (capacitor)"}
         names = ", ".join(kinds.get(x, x) for x in letters)
-        raise NetworkError(f"network {text!r}: element {tok!r} must start with one of {names}")
+        raise NetworkError(f"network {_q(text)}: element {tok!r} must start with one of {names}")
     return Element(tok), i + 1
 
 
@@ -310,7 +321,7 @@ class NetworkForce:
         if allowed is not None:
             unknown = [n for n in names if n not in allowed]
             if unknown:
-                raise NetworkError(f"network {text!r}: unknown element(s) {unknown}; "
+                raise NetworkError(f"network {_q(text)}: unknown element(s) {unknown}; "
                                    f"available: {', '.join(allowed)}")
         self.tree = tree
         self.real = realise(tree, values)

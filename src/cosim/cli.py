@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from cosim import options
-from cosim.errors import CosimError, SimulationStopped
-from cosim.files import write_text
+from cosim.errors import CosimError, SimulationStopped, shown as _shown
+from cosim.files import same_file, write_text
 
 
 def _cmd_build(args) -> int:
@@ -132,6 +132,9 @@ def _cmd_vehicle(args) -> int:
         orch["stop_time"] = args.stop_time
         orch["track"].pop("run_length", None)
     inputs = [(args.design, "the design file read")] if getattr(args, "design", None) else []
+    if getattr(args, "track", None):  # named relative to the output: the run reads it from there
+        ref = Path(args.track)
+        inputs.append((ref if ref.is_absolute() else Path(args.output).parent / ref, "the --track file"))
     out = write_text(args.output, json.dumps(orch, indent=2) + "\n", inputs, "orchestration")
     print(f"wrote {out}: {len(orch['instances'])} FMU instances, {len(orch['connections'])} connections")
     return 0
@@ -175,7 +178,7 @@ def _cmd_synthesize(args) -> int:
                 raise ValueError(str(e).replace("Z(", "Y(").replace("1/Z", "1/Y")) from None
             network, values, real = syn.synthesize_admittance_mechanical(f, args.method)
     except ValueError as e:  # NotPositiveReal included: one line naming where it fails
-        raise CosimError(f"synthesize {what} = {args.function!r}: {e}") from None
+        raise CosimError(f"synthesize {what} = {_shown(args.function)}: {e}") from None
     if args.json:
         print(json.dumps({"function": args.function, "kind": "electrical" if args.electrical else "mechanical",
                           "method": real.method, "elements": real.elements, "network": network,
@@ -250,6 +253,11 @@ def _cmd_export(args) -> int:
 
     if not args.csv and not args.parquet:
         raise CosimError("export: give --csv FILE and/or --parquet FILE")
+    if args.csv and args.parquet and (Path(args.csv).resolve() == Path(args.parquet).resolve()
+                                      or same_file(Path(args.csv), Path(args.parquet))):
+        raise CosimError(f"export: --csv and --parquet both name {args.parquet}; give each its own file")
+    if args.start is not None and args.end is not None and args.end <= args.start:
+        raise CosimError(f"export: --end {args.end:g} s is not after --start {args.start:g} s")
     t_range = (args.start, args.end) if args.start is not None or args.end is not None else None
     for out, fn in ((args.csv, export.export_csv), (args.parquet, export.export_parquet)):
         if out:
@@ -512,9 +520,9 @@ def parser() -> argparse.ArgumentParser:
     dg.add_argument("--unsprung", default="wheel", help="unsprung-mass instance, parameter m (default wheel)")
     dg.add_argument("--tyre", default="tyre", help="tyre instance, parameter k (default tyre)")
     dg.add_argument("--strut", default="strut", help="strut whose spring k the CVD law subtracts (default strut)")
-    dg.add_argument("--tyre-weight", type=_number(float, 0.0), default=4.206e4,
+    dg.add_argument("--tyre-weight", type=_number(float, 0.0, high=1e12), default=4.206e4,
                     help="cost weight on tyre deflection² [1/s^4] (default 4.206e4)")
-    dg.add_argument("--working-space-weight", type=_number(float, 0.0), default=2.949e3,
+    dg.add_argument("--working-space-weight", type=_number(float, 0.0, high=1e12), default=2.949e3,
                     help="cost weight on suspension working space² [1/s^4] (default 2.949e3; with the tyre "
                          "weight it reproduces 001 Table 2's active row)")
     dg.set_defaults(func=_cmd_design)

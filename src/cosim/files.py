@@ -4,11 +4,12 @@ binary file) and writing results so that nothing the user has is lost: whole or 
 never onto an input or a device."""
 from __future__ import annotations
 
+import math
 import os
 from contextlib import contextmanager
 from pathlib import Path
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, clip
 
 
 MAX_SPEC = 64 << 20  # bytes: the largest orchestration, batch or design file read
@@ -59,18 +60,39 @@ class _DuplicateKey(ValueError):
     pass
 
 
+class _NotJson(ValueError):
+    pass
+
+
+def _no_constant(name: str):
+    raise _NotJson(f"{name} is not a JSON number")
+
+
+def _finite(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise _NotJson(f"{clip(text, 30)} is beyond the range of a double")
+    return v
+
+
 def parse_json(text: str, path) -> object:
     """``text`` (the content of ``path``) as JSON; a syntax error, a key given twice in one object
-    (the last would silently win) or nesting too deep to read is one line naming the file."""
+    (the last would silently win), NaN or Infinity (not JSON) or nesting too deep to read is one line
+    naming the file."""
     import json
 
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicates)
+        return json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constant,
+                          parse_float=_finite)
     except json.JSONDecodeError as e:
         raise CosimError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    except _NotJson as e:
+        raise CosimError(f"{path}: {e.args[0]}; give a finite number") from None
     except _DuplicateKey as e:
         raise CosimError(f"{path}: the key {e.args[0]!r} appears twice in one JSON object; give each key "
                          f"once") from None
+    except ValueError as e:  # an integer of more digits than Python converts
+        raise CosimError(f"{path}: malformed JSON: {e.args[0].split(';')[0]}") from None
     except RecursionError:
         raise CosimError(f"{path}: JSON nested too deep to read") from None
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from cosim.coupling.impedance import is_impedance
 from cosim.execution import algorithms
 from cosim.fmi import build as fmubuild
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.files import MAX_SPEC, parse_json, read_text
 from cosim.fmi.model import EXACT, FLOAT32_MAX, INT_RANGE, FmuInfo, flatten
 from cosim.patterns import matches
@@ -343,8 +343,15 @@ def _check_parameter(orch: Orchestration, inst: str, pname: str, value, prefix: 
     var = info.variables[pname]
     ok = isinstance(value, _PY_TYPES[var.type]) and not (var.type != "Boolean" and isinstance(value, bool))
     if not ok:
-        raise CosimError(f"{prefix}: expected a {var.type} value, got {value!r}")
+        raise CosimError(f"{prefix}: expected a {var.type} value, got {shown(value)}")
     _check_value(prefix, f"{inst}.{pname}", var, value)
+    if pname == "network" and spec.get("fmu") == "strut":  # the built-in strut: its expression, read here
+        from cosim.fmu_sources.cosim_kernel import network as net
+
+        try:
+            net.parse(value)
+        except net.NetworkError as e:
+            raise CosimError(f"{prefix}: {e}") from None
 
 
 def _check_value(prefix: str, name: str, var, value) -> None:
@@ -379,7 +386,7 @@ def _check_array(prefix: str, inst: str, pname: str, info, value) -> None:
                          f"{len(elements)} values in a flat list; got {_describe(value)}")
     for name, x in zip(elements, flat):
         if not isinstance(x, _PY_TYPES[first.type]) or (first.type != "Boolean" and isinstance(x, bool)):
-            raise CosimError(f"{prefix}: expected {first.type} values for {inst}.{pname}, got {x!r} for {name}")
+            raise CosimError(f"{prefix}: expected {first.type} values for {inst}.{pname}, got {shown(x)} for {name}")
         _check_value(prefix, f"{inst}.{name}", first, x)
 
 
@@ -388,10 +395,10 @@ def _json_list(prefix: str, text: str) -> list:
     try:
         value = json.loads(text)
     except json.JSONDecodeError as e:
-        raise CosimError(f"{prefix}: {text!r} is not a JSON list ({e.msg} at column {e.colno}); an array is "
+        raise CosimError(f"{prefix}: {shown(text)} is not a JSON list ({e.msg} at column {e.colno}); an array is "
                          f"written [1, 2, 3] or [[1, 2], [3, 4]]") from None
     if not isinstance(value, list):
-        raise CosimError(f"{prefix}: an array is given as a JSON list, [1, 2, 3] or [[1, 2], [3, 4]]; got {text!r}")
+        raise CosimError(f"{prefix}: an array is given as a JSON list, [1, 2, 3] or [[1, 2], [3, 4]]; got {shown(text)}")
     return value
 
 

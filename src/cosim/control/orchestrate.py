@@ -43,7 +43,7 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     law = params.get("law", "lq")
     strut_params = raw["instances"].get(strut, {}).get("parameters", {})
     if law == "lq":
-        gains = lq.active_gains(car, weights)
+        gains = _solved(lq.active_gains, car, weights, path, law)
         passive = {n: strut_params.get(n) for n in ("k", "c") if strut_params.get(n)}
         if passive:  # the design assumes the actuator replaces spring and damper
             import warnings
@@ -55,7 +55,7 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
         if "k" not in strut_params:
             raise CosimError(f"{path}: instances.{strut}.parameters.k: the CVD subtracts the passive spring; "
                              f"name the strut with --strut (no instance {strut!r} with a spring k)")
-        gains = lq.limited_gains(car, weights)
+        gains = _solved(lq.limited_gains, car, weights, path, law)
         params["k"] = strut_params["k"]
     else:
         raise CosimError(f"{path}: instances.{controller}.parameters.law: {law!r} has no LQ gains; "
@@ -70,3 +70,15 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     _orch.relocate(raw, path, out)
     write_text(out, json.dumps(raw, indent=2) + "\n", inputs, "orchestration")
     return gains, params
+
+
+def _solved(design, car, weights, path, law: str):
+    """``design(car, weights)``, with a Riccati equation that has no finite solution (weights or masses
+    too far apart for double precision) one line."""
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise"):
+            return design(car, weights)
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, FloatingPointError):
+        raise CosimError(f"{path}: no finite {law} gains for m_s {car.m_s:g} kg, m_u {car.m_u:g} kg, k_t "
+                         f"{car.k_t:g} N/m with weights tyre {weights[0]:g}, working space {weights[1]:g} "
+                         f"1/s^4: the Riccati equation cannot be solved in double precision") from None

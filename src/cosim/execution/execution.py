@@ -181,6 +181,9 @@ class Execution:
         retry = None  # (t, error) of the step just rejected
         stats.tolerance, stats.h_min, stats.h_max = spec.tolerance, math.inf, 0.0
         while t < grid.t1:
+            if n + stats.rejected >= _grid.MAX_STEPS:
+                raise SimulationStopped(f"the run by tolerance took {_grid.MAX_STEPS:.0e} steps (the most a run "
+                                        f"may take) by t = {t:.6g} s; raise step.min or the tolerance")
             hs, at = grid.next_step(t, h)
             saved = alg.save() if rollback else None
             err = alg.try_step(t, hs, at)

@@ -109,6 +109,10 @@ def adaptive(orch, spec, external=None) -> AdaptiveGrid:
     """The grid of a run by tolerance ``spec`` (:class:`cosim.execution.stepcontrol.StepSpec`), with the
     external inputs' discontinuities as breakpoints."""
     t0, t1 = orch.start_time, orch.stop_time
+    if (t1 - t0) / spec.max > MAX_STEPS:
+        raise CosimError(f"{orch.path}: step.max: {(t1 - t0) / spec.max:.3g} steps of at most {spec.max:g} s over "
+                         f"{t0:g}–{t1:g} s is more than the {MAX_STEPS:.0e} a run may take; give a larger "
+                         f"step.max or a shorter run")
     times = [t1]
     for part in getattr(external, "parts", []):
         if hasattr(part, "breakpoints"):

@@ -35,6 +35,8 @@ from cosim.errors import CosimError
 DEFAULT_TOLERANCE = 1e-3  # relative coupling error per step (of each signal's scale)
 DEFAULT_MAX_STEP = 0.01  # [s]
 DEFAULT_MIN_STEP = 1e-6  # [s]
+SMALLEST_STEP = 1e-9  # [s] no step.min below: the times of such steps are lost in a double's rounding
+TOLERANCES = (1e-10, 1.0)  # the tolerances a run takes (below, nothing a double can resolve; above, no control)
 LADDER = 1.5  # the ratio between the steps a run by tolerance takes
 HOLD = 50  # accepted steps after a rejection before the step may grow back to the rejected one
 
@@ -55,6 +57,13 @@ class StepSpec:
         h_max = float(raw.get("max", max(DEFAULT_MAX_STEP, step_size or 0.0)))
         h_min = float(raw.get("min", min(DEFAULT_MIN_STEP, h_max)))
         h0 = float(raw.get("initial", min(step_size or h_max / 10, h_max)))
+        if not TOLERANCES[0] <= tol <= TOLERANCES[1]:
+            raise CosimError(f"{where}.tolerance: expected a number from {TOLERANCES[0]:g} to {TOLERANCES[1]:g}, "
+                             f"got {tol:g}")
+        for key, val in (("max", h_max), ("min", h_min), ("initial", h0)):
+            if not (math.isfinite(val) and val >= SMALLEST_STEP):
+                raise CosimError(f"{where}.{key}: expected a finite step of at least {SMALLEST_STEP:g} s, "
+                                 f"got {val:g}")
         if not h_min <= h_max:
             raise CosimError(f"{where}.min: expected at most step.max = {h_max:g} s, got {h_min:g}")
         if not h_min <= h0 <= h_max:

@@ -35,7 +35,10 @@ class LogStatus:
     def of(cls, metadata: dict[str, dict], has_summary: bool, ending: str | None = None) -> "LogStatus":
         st = metadata.get("status")
         if st is not None:
-            last = json.loads(st.get("last_time", "null"))
+            try:
+                last = float(json.loads(st.get("last_time", "null")))
+            except (TypeError, ValueError):  # null, or a status record another program wrote
+                last = None
             if not has_summary:  # the status record is written last: it cannot be there without the summary
                 return cls(False, f"the file was cut short after {st.get('reason', '?')}", last)
             return cls(st.get("complete") == "true", st.get("reason", ""), last)

@@ -4,6 +4,7 @@ set for a log, and the side-by-side table over several runs.  The numbers come f
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +63,15 @@ def parse(text: str) -> Spec:
             params[k.strip()] = float(v)
         except ValueError:
             params[k.strip()] = v.strip()
+            continue
+        x = params[k.strip()]
+        if not math.isfinite(x) or (k.strip() in POSITIVE and x <= 0):
+            raise CosimError(f"metric {text!r}: @{k.strip()}: expected a finite number"
+                             f"{' > 0' if k.strip() in POSITIVE else ''}, got {v.strip()}")
     return Spec(text, name, signals, params)
+
+
+POSITIVE = ("step", "axle_load", "speed")  # metric parameters that are sizes
 
 
 DEFAULTS = [("j1", "body.top.z.a"), ("iso2631_wk", "body.top.z.a"), ("sperling_wz", "body.top.z.a"),

@@ -57,6 +57,9 @@ def _num(v) -> str:
     return f"{v:12.5g}" if v is not None and np.isfinite(v) else f"{'–':>12s}"
 
 
+MIN_MODE_POINTS = 20  # logged points the identification of modes needs
+
+
 def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> str:
     """Modal frequencies and damping ratios identified from the logged response (ERA)."""
     data = read(path, signals=signals)
@@ -64,6 +67,10 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
         raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
     keep = data.time >= (start if start is not None else data.time[0])
     t = data.time[keep]
+    if t.size < MIN_MODE_POINTS:
+        where = f"--start {start:g}" if start is not None else str(path)
+        raise CosimError(f"{where}: {t.size} logged points from there; the log spans "
+                         f"{data.time[0]:g}–{data.time[-1]:g} s and modes need at least {MIN_MODE_POINTS}")
     Y = np.column_stack([x[keep] for x in data.signals.values()])
     found = analysis.identify_modes(t, Y, levels=levels)
     z_min = min((m["damping_ratio"] for m in found), default=None)

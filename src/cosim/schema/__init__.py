@@ -16,7 +16,7 @@ import jsonschema
 from referencing import Registry
 from referencing.jsonschema import DRAFT202012
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, clip, shown
 
 SCHEMAS = ("orchestration", "batch", "optimize", "study")
 _URI = "https://cosim.invalid/schema/"
@@ -47,7 +47,9 @@ def check(instance, name: str, where) -> None:
 
 def unknown_keys(where: str, extra, allowed) -> str:
     """The sentence for keys a JSON object may not have."""
-    return f"{where}: unknown key(s) {', '.join(map(repr, sorted(extra)))}; expected one of {', '.join(sorted(allowed))}"
+    extra = sorted(map(str, extra))
+    keys = ", ".join(shown(k, 30) for k in extra[:5]) + (f" and {len(extra) - 5} more" if len(extra) > 5 else "")
+    return f"{where}: unknown key(s) {keys}; expected one of {', '.join(sorted(allowed))}"
 
 
 def json_path(parts) -> str:
@@ -71,16 +73,20 @@ def message(err: jsonschema.ValidationError) -> str:
         allowed = err.schema.get("properties", {})
         return unknown_keys(where, set(err.instance) - set(allowed), allowed)
     if err.validator in _BOUNDS:
-        return f"{where}: expected a number {_BOUNDS[err.validator]} {err.validator_value:g}, got {err.instance!r}"
+        return f"{where}: expected a number {_BOUNDS[err.validator]} {err.validator_value:g}, got {shown(err.instance)}"
     if err.validator == "enum":
-        return f"{where}: {err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
+        return f"{where}: {shown(err.instance)} is not one of {', '.join(map(str, err.validator_value))}"
+    if err.validator == "type":
+        kinds = err.validator_value if isinstance(err.validator_value, list) else [err.validator_value]
+        return f"{where}: expected {' or '.join(kinds)}, got {shown(err.instance)}"
     if err.validator == "anyOf" and err.context and all(e.validator == "required" for e in err.context):
         return f"{where}: expected at least one of {', '.join(e.validator_value[0] for e in err.context)}"
     if err.validator in ("oneOf", "anyOf") and err.context:
         best = min(err.context, key=lambda e: len(e.absolute_path))
         if best.validator == "additionalProperties" and isinstance(best.instance, dict):
             return message(best)
-        return f"{json_path(best.absolute_path)}: {best.message}"
+        return message(best) if best.validator in ("type", "enum", *_BOUNDS) else \
+            f"{json_path(best.absolute_path)}: {clip(best.message, 160)}"
     if err.validator == "not" and isinstance(err.instance, dict):
         return f"{where}: expected at most one of {', '.join(err.validator_value.get('required', []))}"
-    return f"{where}: {err.message}"
+    return f"{where}: {clip(err.message, 160)}"

@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import CosimError, RunInterrupted
+from cosim.files import same_file, write_text
 from cosim import schema
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -474,6 +475,9 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
         progress: bool = True) -> BatchResult:
     """Run every unfinished run of ``batch``; write the summary; return the rows."""
     out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
+    if same_file(out / "batch.json", batch.path):
+        raise CosimError(f"-o {out}: the batch keeps its copy of the batch file as {out / 'batch.json'}, which is "
+                         f"the batch file read ({batch.path}); give another output folder")
     out.mkdir(parents=True, exist_ok=True)
     lock = _folder_lock(out)
     try:
@@ -483,7 +487,7 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
 
 
 def _run_locked(batch: BatchSpec, out: Path, workers: int, scheduler, retries: int, progress: bool) -> BatchResult:
-    (out / "batch.json").write_text(json.dumps(batch.spec, indent=2))
+    write_text(out / "batch.json", json.dumps(batch.spec, indent=2))
     mk = batch.metrics_key
     payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
     if batch.critical_speed:

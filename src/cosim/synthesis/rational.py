@@ -61,17 +61,26 @@ class Rational:
         return " ".join(f"{c:.10g}" for c in self.num) + " / " + " ".join(f"{c:.10g}" for c in self.den)
 
 
+MAX_DEGREE = 20  # of a rational function cosim synthesises (beyond, the roots are lost in rounding)
+
+
 def parse_rational(text: str) -> Rational:
     """'n_m … n_0 / d_n … d_0' (spaces or commas) -> Rational."""
     if text.count("/") != 1:
-        raise ValueError(f"rational {text!r}: expected 'numerator coefficients / denominator coefficients'")
+        raise ValueError("expected 'numerator coefficients / denominator coefficients'")
     parts = text.split("/")
     try:
         num, den = ([float(x) for x in re.split(r"[\s,]+", p.strip()) if x] for p in parts)
-    except ValueError as e:
-        raise ValueError(f"rational {text!r}: {e}") from None
+    except ValueError:
+        raise ValueError("expected numbers separated by spaces or commas on each side of '/'") from None
     if not num or not den:
-        raise ValueError(f"rational {text!r}: empty numerator or denominator")
+        raise ValueError("empty numerator or denominator")
+    if len(num) > MAX_DEGREE + 1 or len(den) > MAX_DEGREE + 1:
+        raise ValueError(f"{max(len(num), len(den))} coefficients: expected at most {MAX_DEGREE + 1} "
+                         f"(degree {MAX_DEGREE}) on each side")
+    scale = max(abs(c) for c in num + den)
+    if not all(np.isfinite(num + den)) or not 1e-100 < scale < 1e100:
+        raise ValueError("expected finite coefficients, the largest between 1e-100 and 1e100")
     return Rational(np.array(num), np.array(den))
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, clip
 from cosim.files import read_text
 
 # ISO 8608 Gd(n0) class means at n0 = 0.1 cycle/m [m³] (the 001 paper's Table 1 quotes 4x smaller values)
@@ -43,7 +43,7 @@ G_ACC = 9.80665
 
 def _clip(text: str, n: int = 30) -> str:
     """At most ``n`` characters of a file's text in an error: enough to find it, not to leak the file."""
-    return text if len(text) <= n else text[: n - 1] + "…"
+    return clip(text, n)
 
 
 MAX_SAMPLES = 50_000_000  # points of a generated track (400 MB per column)

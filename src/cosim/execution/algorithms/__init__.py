@@ -19,7 +19,7 @@ An installed package offers one to the command line by an entry point in the gro
 """
 from __future__ import annotations
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.execution.algorithms.base import Algorithm
 
 __all__ = ["Algorithm", "get", "names", "register"]
@@ -48,7 +48,7 @@ def get(name: str, where: str = "algorithm") -> type[Algorithm]:
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
-        raise CosimError(f"{where} {name!r}: expected one of {', '.join(_REGISTRY)}") from None
+        raise CosimError(f"{where} {shown(name)}: expected one of {', '.join(_REGISTRY)}") from None
 
 
 def _load_plugins() -> None:
