@@ -6,7 +6,7 @@ import json
 import numpy as np
 
 from cosim.review import analysis
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.logs import read, stream, time_span
 from cosim.patterns import matches, near
 
@@ -27,11 +27,18 @@ def stats_table(path, signals=None) -> list[dict]:
     return rows, data
 
 
-def review(path, as_json: bool = False, signals=None, j1_signal: str = "body.top.z.a") -> str:
-    """Channels, per-signal min, max and RMS of a log, and J1 when the body acceleration is there."""
+def review(path, as_json: bool = False, signals=None, j1_signal: str | None = None) -> str:
+    """Channels, per-signal min, max and RMS of a log, and J1 when the body acceleration is there
+    (``j1_signal``, default body.top.z.a; one given that the log lacks is an error)."""
     rows, data = stats_table(path, signals)
     t = data.time
     metrics = {}
+    if j1_signal is not None and j1_signal not in data.signals:
+        accels = [n for n in data.signals if n.endswith(".a")][:6]
+        where = "is not among the --signals read" if signals else f"is not a signal of {path}"
+        raise CosimError(f"--j1 {shown(j1_signal)}: {where}" +
+                         (f"; its accelerations include {', '.join(accels)}" if accels else ""))
+    j1_signal = j1_signal or "body.top.z.a"
     if j1_signal in data.signals:
         metrics["J1"] = {"value": analysis.rms(data[j1_signal], t), "unit": "m/s2", "signal": j1_signal}
     status = data.status

@@ -82,7 +82,14 @@ def message(err: jsonschema.ValidationError) -> str:
     if err.validator == "anyOf" and err.context and all(e.validator == "required" for e in err.context):
         return f"{where}: expected at least one of {', '.join(e.validator_value[0] for e in err.context)}"
     if err.validator in ("oneOf", "anyOf") and err.context:
-        best = min(err.context, key=lambda e: len(e.absolute_path))
+        depth = len(err.absolute_path)
+        wrong_type = [e for e in err.context if e.validator == "type" and len(e.absolute_path) == depth]
+        if len(wrong_type) == len(err.context):  # no branch had the value's type
+            kinds = [k for e in wrong_type for k in (e.validator_value if isinstance(e.validator_value, list)
+                                                     else [e.validator_value])]
+            return f"{where}: expected {' or '.join(dict.fromkeys(kinds))}, got {shown(err.instance)}"
+        branch = [e for e in err.context if e not in wrong_type]  # the branches of the value's type
+        best = min(branch, key=lambda e: len(e.absolute_path))
         if best.validator == "additionalProperties" and isinstance(best.instance, dict):
             return message(best)
         return message(best) if best.validator in ("type", "enum", *_BOUNDS) else \

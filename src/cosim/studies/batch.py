@@ -475,6 +475,8 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
         progress: bool = True) -> BatchResult:
     """Run every unfinished run of ``batch``; write the summary; return the rows."""
     out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
+    if out.exists() and not out.is_dir():
+        raise CosimError(f"-o {out}: is a file; expected the batch's output folder (made if missing)")
     if same_file(out / "batch.json", batch.path):
         raise CosimError(f"-o {out}: the batch keeps its copy of the batch file as {out / 'batch.json'}, which is "
                          f"the batch file read ({batch.path}); give another output folder")

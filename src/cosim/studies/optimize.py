@@ -348,6 +348,8 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
     from scipy.optimize import differential_evolution
 
     out = Path(out_dir) if out_dir else Path("out") / study.path.stem
+    if out.exists() and not out.is_dir():
+        raise CosimError(f"-o {out}: is a file; expected the optimisation's output folder (made if missing)")
     out.mkdir(parents=True, exist_ok=True)
     runner = _batch.make_runner(workers, scheduler, log_dir=out / "workers")
     ev = Evaluator(study, runner, out, progress)

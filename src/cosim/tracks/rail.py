@@ -126,6 +126,9 @@ def lateral_kink(radius: float = 600.0, cant: float = 0.128, amplitude: float = 
     starting at ``at`` [m], in a curve of ``radius`` [m] with ``cant`` [m] from the start."""
     sign = -1.0 if direction == "right" else 1.0
     samples(length, ds, "kink")
+    if not (0.0 <= at and at + span <= length):
+        raise CosimError(f"kink: from --at {at:g} m over --span {span:g} m it does not lie on the track "
+                         f"0–{length:g} m (--length)")
     s = np.unique(np.concatenate([np.arange(0.0, length + ds / 2, ds), [at, at + span / 2, at + span]]))
     tri = amplitude * np.clip(1.0 - np.abs(s - at - span / 2) / (span / 2), 0.0, 1.0)
     cols = {"y": -sign * tri, "z": np.zeros_like(s), "cl": np.zeros_like(s), "gauge": np.zeros_like(s),
