@@ -21,7 +21,7 @@ def one_line_error(r, code=2):
 @pytest.mark.parametrize("orch,sets,says", [
     ("quarter_car_passive.json", "body.m=0", "body: m must be > 0 kg, got 0"),
     ("quarter_car_passive.json", "body.m=-5", "body.m (mass) is -5 kg, below its minimum 0 kg"),
-    ("quarter_car_passive.json", "strut.network=S9", "strut: network 'S9'"),
+    ("quarter_car_passive.json", "strut.network=S9", "network 'S9': element 'S9' must start with one of k"),
     ("restrained_wheelset.json", "contact.W=0", "contact: W must be > 0 N, got 0"),
     ("restrained_wheelset.json", "wheelset.m=0", "wheelset: m must be > 0 kg, got 0"),
 ])

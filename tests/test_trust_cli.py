@@ -51,7 +51,7 @@ def test_version_and_help_with_units_and_defaults():
     r = cosim_cli("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"cosim {cosim.__version__}"
     text = cosim_cli("track", "--help").stdout
-    assert "sample spacing [m] (default: 0.05)" in " ".join(text.split())
+    assert "sample spacing [m] (default: 0.05;" in " ".join(text.split())
     text = " ".join(cosim_cli("run", "--help").stdout.split())
     assert "communication step [s]" in text and "forward speed [m/s]" in text
     text = " ".join(cosim_cli("batch", "--help").stdout.split())

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.coupling.impedance import is_impedance
-from cosim.execution import algorithms
+from cosim.execution import algorithms, grid as _grid
 from cosim.fmi import build as fmubuild
 from cosim.errors import CosimError, shown
 from cosim.files import MAX_SPEC, parse_json, read_text
@@ -156,6 +156,7 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
         raise CosimError(f"{path}: stop_time: expected a stop time after start_time {start} s, got {stop}")
     if h > (stop - start) * (1 + 1e-9):
         raise CosimError(f"{path}: step_size: {h:g} s is longer than the run {start:g}–{stop:g} s")
+    _grid.check_count(path, start, stop, step.max if step else h, adaptive=step is not None)
     log = raw.get("log", {})
     orch = Orchestration(path=path, raw=raw, instances=raw["instances"], start_time=start, stop_time=stop,
                          step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),

@@ -41,15 +41,23 @@ class TimeGrid:
         return self.t0 + n * self.h if n <= self.n_full else t_prev + self.h_last
 
 
+def check_count(path, t0: float, t1: float, h: float, adaptive: bool = False) -> None:
+    """Refuse a run of more than :data:`MAX_STEPS` steps of ``h`` [s] (a run by tolerance: of its largest
+    step) over t0–t1 [s], before anything is allocated."""
+    n = (t1 - t0) / h
+    if n > MAX_STEPS:
+        key, size = ("step.max", "at most ") if adaptive else ("step_size", "")
+        raise CosimError(f"{path}: {key}: {n:.3g} steps of {size}{h:g} s over {t0:g}–{t1:g} s is more than the "
+                         f"{MAX_STEPS:.0e} a run may take; give a larger {key} or a shorter run")
+
+
 def fixed(orch, track=None, theta=None, track_pos=None) -> TimeGrid:
     """The grid of the orchestration's step size; a step that does not divide the run is followed by
     a last step of h_last < h landing on the stop time, unless an FMU cannot change its step size.
     ``track``: the external inputs (values at times), sampled on the grid at ``theta`` of each step."""
     t0, t1, h = orch.start_time, orch.stop_time, orch.step_size
+    check_count(orch.path, t0, t1, h)
     n = (t1 - t0) / h
-    if n > MAX_STEPS:
-        raise CosimError(f"{orch.path}: step_size: {n:.3g} steps of {h:g} s over {t0:g}–{t1:g} s is more than "
-                         f"the {MAX_STEPS:.0e} a run may take; give a larger step or a shorter run")
     n_full = int(math.floor(n + 1e-9))
     if n_full < 1:
         raise CosimError(f"{orch.path}: step_size {h} s is longer than the run {t0}–{t1} s")
@@ -109,10 +117,7 @@ def adaptive(orch, spec, external=None) -> AdaptiveGrid:
     """The grid of a run by tolerance ``spec`` (:class:`cosim.execution.stepcontrol.StepSpec`), with the
     external inputs' discontinuities as breakpoints."""
     t0, t1 = orch.start_time, orch.stop_time
-    if (t1 - t0) / spec.max > MAX_STEPS:
-        raise CosimError(f"{orch.path}: step.max: {(t1 - t0) / spec.max:.3g} steps of at most {spec.max:g} s over "
-                         f"{t0:g}–{t1:g} s is more than the {MAX_STEPS:.0e} a run may take; give a larger "
-                         f"step.max or a shorter run")
+    check_count(orch.path, t0, t1, spec.max, adaptive=True)
     times = [t1]
     for part in getattr(external, "parts", []):
         if hasattr(part, "breakpoints"):

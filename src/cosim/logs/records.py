@@ -45,7 +45,7 @@ class DamagedChunk(Exception):
     """A chunk whose data does not match its CRC."""
 
     def __init__(self, offset: int):
-        super().__init__(f"the chunk at byte {offset} is damaged (its data do not match its CRC)")
+        super().__init__(f"the chunk at byte {offset} is damaged (its data do not match its declared size and CRC)")
         self.offset = offset
 
 

@@ -11,6 +11,7 @@ from lxml import etree
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
 from cosim.files import parse_json
+from cosim.schema import unknown_keys
 from cosim.fmi.extract import extracted
 from cosim.ssp.format import ANNOTATION, COSIM_NS, NS, qname
 
@@ -18,6 +19,8 @@ from cosim.ssp.format import ANNOTATION, COSIM_NS, NS, qname
 MAX_XML = 64 * 2**20  # [bytes] an SSD or SSV, uncompressed
 _PARSER = etree.XMLParser(resolve_entities=False, no_network=True)  # no entity expansion, no fetching
 
+
+RUN_KEYS = {"step_size", "step", "algorithm", "description", "impedance_connections", "log", "sources", "track"}
 
 def _parse(z: zipfile.ZipFile, member: str, where: str):
     try:
@@ -132,6 +135,8 @@ def to_raw(path) -> tuple[dict, Path]:
         run = parse_json(run_el.text or "", f"{ssd}: annotation {ANNOTATION}") if run_el is not None else {}
         if not isinstance(run, dict):
             raise CosimError(f"{ssd}: annotation {ANNOTATION}: expected a JSON object")
+        if set(run) - RUN_KEYS:
+            raise CosimError(unknown_keys(f"{ssd}: annotation {ANNOTATION}", set(run) - RUN_KEYS, RUN_KEYS))
         pairs = run.get("impedance_connections", [])
         if not (isinstance(pairs, list) and all(isinstance(q, list) and len(q) == 2 and
                                                 all(isinstance(x, str) for x in q) for q in pairs)):
@@ -172,7 +177,7 @@ def to_raw(path) -> tuple[dict, Path]:
            "step_size": run.get("step_size", (stop - start) / 1000.0)}
     if run.get("algorithm"):
         raw["algorithm"] = run["algorithm"]
-    for key in ("log", "sources"):
+    for key in ("log", "sources", "step"):
         if key in run:
             raw[key] = run[key]
     if "track" in run:

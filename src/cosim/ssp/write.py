@@ -116,7 +116,7 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
     run = {"step_size": orch.step_size, "algorithm": raw.get("algorithm"), "description": orch.description}
     if impedance:
         run["impedance_connections"] = [[c.sources[0], c.target] for c in impedance]
-    for key in ("log", "sources"):
+    for key in ("log", "sources", "step"):
         if key in raw:
             run[key] = raw[key]
     files = {}

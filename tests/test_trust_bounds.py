@@ -1,0 +1,213 @@
+"""Issue 28, second pass: every number a user gives is bounded before it is used, every file a
+command names is refused as its output, and no error quotes more than identifies the value.
+Each case is the real command line on real FMUs and logs."""
+import json
+import os
+import struct
+import zipfile
+
+import pytest
+
+from conftest import ORCH, cosim_cli
+from test_trust_cli import one_line
+
+QUARTER = ORCH / "quarter_car_passive.json"
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory, built_fmus):
+    path = tmp_path_factory.mktemp("bounds") / "L.mcap"
+    r = cosim_cli("run", QUARTER, "--stop-time", "0.3", "-o", path, "-q")
+    assert r.returncode == 0, r.stderr
+    return path
+
+
+def _orch(tmp_path, name="o.json", **change):
+    """The passive quarter car with ``change`` applied at the top level, in ``tmp_path``."""
+    raw = json.loads(QUARTER.read_text())
+    raw["track"]["file"] = str(ORCH / raw["track"]["file"])
+    raw.update(change)
+    path = tmp_path / name
+    path.write_text(json.dumps(raw))
+    return path
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--tolerance", "1e-300"], ["step.tolerance", "from 1e-10 to 1"]),
+    (["--tolerance", "5"], ["step.tolerance", "from 1e-10 to 1"]),
+    (["--max-step", "1e-300"], ["step.max", "at least 1e-09 s"]),
+    (["--tolerance", "1e-3", "--step-size", "1e-300"], ["step.initial", "at least 1e-09 s"]),
+    (["--max-step", "1e-9", "--stop-time", "20"], ["step.max", "2e+10 steps", "at most 1e-09 s"]),
+])
+def test_a_run_by_tolerance_is_bounded_before_it_starts(tmp_path, args, expected, built_fmus):
+    """step.min/max 1e-300 were a ZeroDivisionError deep in the error estimate; a tolerance of 1e-300
+    would have rejected every step."""
+    one_line(cosim_cli("run", QUARTER, *args, "-o", tmp_path / "x.mcap"), *expected)
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_export_ssp_refuses_a_step_no_run_could_take(tmp_path, built_fmus):
+    one_line(cosim_cli("export-ssp", QUARTER, "--step-size", "1e-300", "-o", tmp_path / "a.ssp"),
+             "step_size", "5e+300 steps")
+    assert not (tmp_path / "a.ssp").exists()
+
+
+@pytest.mark.parametrize("text, expected", [
+    ('{"stop_time": NaN}', "NaN is not a JSON number"),
+    ('{"stop_time": Infinity}', "Infinity is not a JSON number"),
+    ('{"stop_time": 1e500}', "1e500 is beyond the range of a double"),
+    ('{"stop_time": 1' + "0" * 5000 + "}", "4300 digits"),
+])
+def test_json_numbers_that_are_not_finite_doubles(tmp_path, text, expected):
+    """Python's json reads NaN, Infinity and 1e500 (as inf) though JSON has none of them; a track speed
+    of Infinity was accepted and a 5000-digit integer was a traceback."""
+    path = tmp_path / "o.json"
+    path.write_text(text)
+    for cmd in (("run", path), ("batch", path, "--dry-run"), ("vehicle", "train", "--design", path, "-o",
+                                                                tmp_path / "v.json")):
+        one_line(cosim_cli(*cmd), str(path), expected)
+
+
+@pytest.mark.parametrize("function, expected", [
+    (" ".join(["1"] * 30) + " / 1 2", "30 coefficients: expected at most 21"),
+    ("1e308 1e308 / 1e-308 1", "finite coefficients"),  # was an IndexError
+    ("nan 1 / 1 1", "finite coefficients"),
+    ("1 2 / abc", "expected numbers"),
+])
+def test_synthesize_bounds_the_function(function, expected):
+    line = one_line(cosim_cli("synthesize", function), "synthesize Y(s) = ", expected)
+    assert len(line) < 200, line
+
+
+def test_design_lq_without_a_finite_solution(tmp_path, built_fmus):
+    raw = json.loads((ORCH / "quarter_car_active.json").read_text())
+    raw["instances"]["body"]["parameters"]["m"] = 1e-300
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps(raw))
+    one_line(cosim_cli("design", "lq", path, "-o", tmp_path / "d.json"), str(path), "no finite lq gains")
+    one_line(cosim_cli("design", "lq", ORCH / "quarter_car_active.json", "--tyre-weight", "1e13", "-o",
+                       tmp_path / "d.json"), "--tyre-weight", "at most 1e+12")
+    assert not (tmp_path / "d.json").exists()
+
+
+def test_review_tools_refuse_what_the_log_cannot_give(tmp_path, log):
+    one_line(cosim_cli("modes", log, "--signals", "body.*", "--start", "1e308"), "--start", "0 logged points",
+             "0–0.3 s")
+    one_line(cosim_cli("metrics", log, "--metrics", "h2_step:body.top.z.a@step=nan"), "@step", "finite")
+    one_line(cosim_cli("review", log, "--j1", "nope"), "--j1 'nope'", "body.top.z.a")
+    assert "J1" in cosim_cli("review", log, "--j1", "wheel.top.z.a").stdout
+    out = tmp_path / "e.x"
+    one_line(cosim_cli("export", log, "--csv", out, "--parquet", out), "--csv and --parquet")
+    one_line(cosim_cli("export", log, "--csv", out, "--start", "0.2", "--end", "0.1"), "--end 0.1")
+    assert not out.exists()
+
+
+def test_a_fifo_as_the_log_is_one_line(tmp_path):
+    fifo = tmp_path / "L.mcap"
+    os.mkfifo(fifo)
+    for cmd in ("review", "recover"):
+        one_line(cosim_cli(cmd, fifo, "-o", tmp_path / "r.mcap") if cmd == "recover" else cosim_cli(cmd, fifo),
+                 "not a regular file")
+
+
+def test_a_chunk_declaring_a_terabyte_is_damaged_not_inflated(tmp_path, log):
+    """A chunk's uncompressed_size was trusted: 1 TiB declared, 1 TiB asked for."""
+    data = bytearray(log.read_bytes())
+    pos = 8  # the magic; then records: opcode, u64 length, content
+    while data[pos] != 0x06:
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    struct.pack_into("<Q", data, pos + 9 + 16, 2 ** 40)  # after message start and end time
+    bomb = tmp_path / "bomb.mcap"
+    bomb.write_bytes(data)
+    one_line(cosim_cli("review", bomb), f"the chunk at byte {pos} is damaged", "cosim recover")
+    r = cosim_cli("recover", bomb, "-o", tmp_path / "fixed.mcap")
+    assert r.returncode == 0 and (tmp_path / "fixed.mcap").exists(), r.stderr
+
+
+def test_an_ssp_whose_xml_inflates_past_the_limit(tmp_path):
+    path = tmp_path / "bomb.ssp"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", b" " * (65 * 2 ** 20))
+    one_line(cosim_cli("run", path), "SystemStructure.ssd", "MiB")
+
+
+def test_an_ssp_annotation_key_cosim_does_not_know(tmp_path, built_fmus):
+    ssp = tmp_path / "q.ssp"
+    assert cosim_cli("export-ssp", _orch(tmp_path), "-o", ssp).returncode == 0
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(ssp) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            body = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                body = body.replace(b'"step_size"', b'"stepsize"')
+            dst.writestr(item, body)
+    one_line(cosim_cli("run", bad), "annotation", "'stepsize'", "expected one of")
+
+
+def test_a_run_by_tolerance_survives_export_ssp(tmp_path, built_fmus):
+    """The SSP lost the orchestration's step object: exported, a run by tolerance came back fixed-step."""
+    orch = tmp_path / "t.json"
+    raw = json.loads((ORCH / "quarter_car_by_tolerance.json").read_text())
+    raw["track"]["file"] = str(ORCH / raw["track"]["file"])
+    raw["stop_time"] = 0.5
+    orch.write_text(json.dumps(raw))
+    ssp = tmp_path / "t.ssp"
+    assert cosim_cli("export-ssp", orch, "-o", ssp).returncode == 0
+    summaries = [json.loads(cosim_cli("run", src, "-o", tmp_path / f"{i}.mcap", "--json", "-q").stdout)
+                 for i, src in enumerate((orch, ssp))]
+    assert summaries[0]["steps"] == summaries[1]["steps"]
+    assert summaries[1]["step_control"]["tolerance"] == raw["step"]["tolerance"]
+
+
+def test_outputs_that_are_inputs_named_another_way(tmp_path, built_fmus):
+    """vehicle -o onto its --track file; batch -o the folder of the batch file (its batch.json copy
+    would replace it); batch -o a file."""
+    (tmp_path / "t.csv").write_text("keep")
+    one_line(cosim_cli("vehicle", "train", "--track", "t.csv", "-o", tmp_path / "t.csv"), "--track file")
+    assert (tmp_path / "t.csv").read_text() == "keep"
+    spec = {"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"), "grid": {"strut.b": [1.0]},
+            "metrics": [{"name": "rms", "fn": "rms", "signal": "body.top.z.a"}]}
+    batch = tmp_path / "batch.json"
+    batch.write_text(json.dumps(spec))
+    before = batch.read_bytes()
+    one_line(cosim_cli("batch", batch, "-o", tmp_path), "batch file read", "another output folder")
+    assert batch.read_bytes() == before
+    one_line(cosim_cli("batch", batch, "-o", tmp_path / "t.csv"), "is a file", "output folder")
+
+
+def test_errors_quote_a_long_value_clipped(tmp_path, built_fmus):
+    """A 1000-character stop_time, algorithm or network was quoted whole in the error."""
+    raw = json.loads(QUARTER.read_text())
+    cases = [({"stop_time": "x" * 1000}, "stop_time: expected number"),
+             ({"algorithm": "y" * 1000}, "algorithm.name"),
+             ({"z" * 500: 1}, "unknown key(s)")]
+    for change, expected in cases:
+        line = one_line(cosim_cli("run", _orch(tmp_path, **change)), expected)
+        assert len(line) < 300, line
+    raw["instances"]["strut"]["parameters"]["network"] = "k||" * 400
+    inst = raw["instances"]
+    line = one_line(cosim_cli("run", _orch(tmp_path, instances=inst)), "instances.strut.parameters.network",
+                    "expected at most 400")
+    assert len(line) < 300, line
+    inst["strut"]["parameters"]["network"] = "k + (c"
+    one_line(cosim_cli("run", _orch(tmp_path, instances=inst)), "instances.strut.parameters.network",
+             "missing ')'")
+
+
+def test_a_range_mistake_is_told_from_the_range(tmp_path, built_fmus):
+    """grid step 0 said 'expected array' (the other branch of the grid's oneOf)."""
+    spec = {"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+            "grid": {"strut.b": {"from": 0, "to": 10, "step": 0}},
+            "metrics": [{"name": "rms", "fn": "rms", "signal": "body.top.z.a"}]}
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps(spec))
+    one_line(cosim_cli("batch", path, "--dry-run"), "grid.strut.b.step", "expected a number > 0, got 0")
+
+
+def test_track_sample_spacing_and_a_kink_off_the_track(tmp_path):
+    out = tmp_path / "t.csv"
+    r = cosim_cli("track", "sine", "--ds", "0.5", "--length", "100", "-o", out)
+    assert r.returncode == 0 and "201 rows" in r.stdout, r.stdout + r.stderr  # 100 m / 0.5 m + 1
+    one_line(cosim_cli("track", "step", "--ds", "1", "-o", out), "step", "no sample spacing")
+    one_line(cosim_cli("track", "kink", "--at", "200", "--span", "600", "--length", "400", "-o", out),
+             "kink", "0–400 m")
