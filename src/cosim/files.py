@@ -165,3 +165,42 @@ def _remove(path: Path) -> None:
         path.unlink()
     except OSError:
         pass
+
+
+def named_by_orchestration(path, raw: dict) -> list[tuple[Path, str]]:
+    """The files the orchestration ``raw`` (read from ``path``) names, as (path, what) pairs for
+    :func:`check_target`: the JSON itself, its FMU files and its track file."""
+    path = Path(path)
+    out = [(path, "the orchestration read")]
+
+    def near(ref) -> Path:
+        p = Path(ref)
+        return p if p.is_absolute() else path.parent / p
+
+    instances = raw.get("instances") if isinstance(raw, dict) else None
+    for name, spec in (instances.items() if isinstance(instances, dict) else ()):
+        ref = spec.get("fmu") if isinstance(spec, dict) else None
+        if isinstance(ref, str) and ref.endswith(".fmu"):
+            out.append((near(ref), f"the FMU of {name}"))
+    track = raw.get("track") if isinstance(raw, dict) else None
+    if isinstance(track, dict) and isinstance(track.get("file"), str):
+        out.append((near(track["file"]), "the orchestration's track file"))
+    return out
+
+
+def relocate_orchestration(raw: dict, src, out) -> None:
+    """Rewrite the relative FMU and track-file paths of ``raw`` (read from ``src``) so that they
+    still name the same files from ``out``'s folder."""
+    old, new = Path(src).resolve().parent, Path(out).resolve().parent
+    if old == new:
+        return
+
+    def moved(ref: str) -> str:
+        return ref if Path(ref).is_absolute() else os.path.relpath(old / ref, new)
+
+    for spec in (raw.get("instances") or {}).values():
+        if isinstance(spec, dict) and isinstance(spec.get("fmu"), str) and spec["fmu"].endswith(".fmu"):
+            spec["fmu"] = moved(spec["fmu"])
+    track = raw.get("track")
+    if isinstance(track, dict) and isinstance(track.get("file"), str):
+        track["file"] = moved(track["file"])

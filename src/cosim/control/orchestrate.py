@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.control import lq
-from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.files import check_target, read_json, write_text
+from cosim.files import check_target, named_by_orchestration, read_json, relocate_orchestration, write_text
 
 
 def _number(raw: dict, path: Path, inst: str, name: str) -> float:
@@ -31,7 +30,7 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     from the masses and tyre of the orchestration; writes the orchestration with them to ``out``."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    inputs = _orch.files_of(path, raw)
+    inputs = named_by_orchestration(path, raw)
     check_target(out, inputs, "orchestration")
     ctrl = raw.get("instances", {}).get(controller)
     if ctrl is None or ctrl.get("fmu") != "controller":
@@ -67,7 +66,7 @@ def design(path, out, controller: str = "controller", sprung: str = "body", unsp
     params.update({n: round(v, 4) for n, v in gains.as_parameters().items()})
     ctrl["description"] = (f"{law} gains from cosim design lq: weights tyre {weights[0]:g}, working space "
                            f"{weights[1]:g} 1/s^4 on m_s {car.m_s:g} kg, m_u {car.m_u:g} kg, k_t {car.k_t:g} N/m")
-    _orch.relocate(raw, path, out)
+    relocate_orchestration(raw, path, out)
     write_text(out, json.dumps(raw, indent=2) + "\n", inputs, "orchestration")
     return gains, params
 

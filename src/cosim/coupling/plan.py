@@ -433,8 +433,9 @@ def _step_ops(table: SignalTable, names, held: set[str]) -> tuple[dict[str, Step
 def _logged(orch, table: SignalTable) -> list[str]:
     """The logged signals; a ``log.signals`` pattern that matches no signal is an error naming close ones."""
     every = [f"{i}.{n}" for i in orch.instances for n in table.variables[i]]
-    for p in orch.log_patterns:
-        if not any(matches(s, p) for s in every + table.master):
-            raise CosimError(f"{orch.path}: log.signals: {p!r} matches no signal" + near(p, every + table.master))
+    known = every + [f"{i}.{n}" for i in orch.instances for n in orch.fmus[i].variables] + table.master
+    for p in orch.log_patterns:  # against every variable: a run without a log reads only what it needs
+        if not any(matches(s, p) for s in known):
+            raise CosimError(f"{orch.path}: log.signals: {p!r} matches no signal" + near(p, known))
     out = [s for s in every if orch.logged(s)]
     return out + table.master

@@ -171,9 +171,9 @@ def write(source, out) -> tuple[Path, int]:
 
     inputs = [(source, "the file the layout is made from")]
     if source.suffix != ".mcap" and source.is_file():
-        from cosim.orchestration import files_of
+        from cosim.files import named_by_orchestration
 
-        inputs += files_of(source, read_json(source, "orchestration"))[1:]
+        inputs += named_by_orchestration(source, read_json(source, "orchestration"))[1:]
     check_target(out, inputs, "layout")
     kinds, groups = _from_log(source) if source.suffix == ".mcap" else _from_orchestration(source)
     doc = layout(kinds, groups)

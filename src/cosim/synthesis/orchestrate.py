@@ -4,9 +4,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.files import check_target, read_json, write_text
+from cosim.files import check_target, named_by_orchestration, read_json, relocate_orchestration, write_text
 
 STRUT_ELEMENTS = ("k", "k2", "k3", "c", "c2", "c3", "b", "b2", "b3")
 
@@ -17,7 +16,7 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
     write the orchestration to ``out``.  Returns what was set, as text."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    inputs = _orch.files_of(path, raw)
+    inputs = named_by_orchestration(path, raw)
     check_target(out, inputs, "orchestration")
     spec = raw.get("instances", {}).get(instance)
     want = "strut" if values is not None else "mechatronic"
@@ -33,6 +32,6 @@ def write_into(path, out, instance: str, network: str, values: dict | None = Non
         params["circuit1"] = network
         params.pop("schedule", None)
         done = f"{instance}.circuit1 = {network!r}"
-    _orch.relocate(raw, path, out)
+    relocate_orchestration(raw, path, out)
     write_text(out, json.dumps(raw, indent=2) + "\n", inputs, "orchestration")
     return done
