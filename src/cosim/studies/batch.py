@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import CosimError, RunInterrupted
-from cosim.files import same_file, write_text
+from cosim.files import write_text
 from cosim import schema
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -471,15 +471,15 @@ def execute(runs, payloads, runner, progress: bool = True, desc: str = "runs"):
     return rows, len(runs) - len(todo)
 
 
+OWNED = ("batch.json", "summary.csv", "summary.parquet", "best.csv", "runs", "workers")  # what a batch writes in -o
+
+
 def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retries: int = 1,
         progress: bool = True) -> BatchResult:
     """Run every unfinished run of ``batch``; write the summary; return the rows."""
     out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
-    if out.exists() and not out.is_dir():
-        raise CosimError(f"-o {out}: is a file; expected the batch's output folder (made if missing)")
-    if same_file(out / "batch.json", batch.path):
-        raise CosimError(f"-o {out}: the batch keeps its copy of the batch file as {out / 'batch.json'}, which is "
-                         f"the batch file read ({batch.path}); give another output folder")
+    study_runs.check_output_folder(out, study_runs.study_inputs(batch.path, [batch.base], batch.spec, "batch"), OWNED,
+                                   "batch.json", "batch")
     out.mkdir(parents=True, exist_ok=True)
     lock = _folder_lock(out)
     try:
@@ -574,7 +574,9 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
             arrays[c] = pa.array(vals)
         except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types across cases: keep them as text
             arrays[c] = pa.array([None if v is None else str(v) for v in vals])
-    pq.write_table(pa.table(arrays), result.out_dir / "summary.parquet")
+    tmp = result.out_dir / ".summary.parquet.tmp"
+    pq.write_table(pa.table(arrays), tmp)
+    tmp.replace(result.out_dir / "summary.parquet")
 
 
 def format_summary(result: BatchResult, value_keys: list[str], metric_names: list[str], limit: int = 40) -> str:

@@ -53,7 +53,7 @@ import numpy as np
 from cosim import orchestration as _orch
 from cosim import schema
 from cosim.errors import CosimError
-from cosim.files import write_text
+from cosim.files import check_target, write_text
 from cosim.studies import batch as _batch
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -153,6 +153,10 @@ def load(path, extra: dict | None = None) -> Study:
             _batch.check_signal(s, base, f"{path}: {'objective' if i == 0 else f'constraints[{i - 1}]'}.signal")
     conditions = _conditions(spec.get("conditions"), base, [c["name"] for c in constraints], path)
     opt = spec.get("optimizer", {})
+    n_runs = int(opt.get("popsize", 8)) * len(bounds) * (int(opt.get("maxiter", 20)) + 1) * max(1, len(conditions))
+    if n_runs > _batch.MAX_RUNS:
+        raise CosimError(f"{path}: optimizer: popsize × parameters × (maxiter + 1) × conditions = {n_runs:.3g} runs "
+                         f"at most, more than the {_batch.MAX_RUNS:.0e} a study may take; lower popsize or maxiter")
     seed = spec.get("seed")
     return Study(path, spec, base, study_runs.absolute_raw(base), common, bounds, objective, constraints,
                  study_runs.check_track_spec(spec.get("track"), f"{path}: track"), seed, opt, design_set, conditions,
@@ -338,8 +342,8 @@ def write_design(study: Study, values: dict, metrics: dict, output: Path) -> Pat
     if study.track is not None:
         raw["description"] += (f" The optimisation ran on a generated ISO 8608 road (seed {study.seed}); this file "
                                f"keeps the base track.")
-    return write_text(output, json.dumps(raw, indent=2) + "\n", [(study.path, "the optimisation file read")],
-                      "orchestration")
+    return write_text(output, json.dumps(raw, indent=2) + "\n",
+                      study_runs.study_inputs(study.path, [study.base], study.spec, "optimisation"), "orchestration")
 
 
 def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: bool = True,
@@ -348,8 +352,11 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
     from scipy.optimize import differential_evolution
 
     out = Path(out_dir) if out_dir else Path("out") / study.path.stem
-    if out.exists() and not out.is_dir():
-        raise CosimError(f"-o {out}: is a file; expected the optimisation's output folder (made if missing)")
+    inputs = study_runs.study_inputs(study.path, [study.base], study.spec, "optimisation")
+    owned = ("progress.jsonl", "runs", "workers") + (() if output else ("best.json",))
+    study_runs.check_output_folder(out, inputs, owned, None, "optimisation")
+    if output:  # refused now, not after every evaluation has run
+        check_target(output, inputs, "orchestration", "--output")
     out.mkdir(parents=True, exist_ok=True)
     runner = _batch.make_runner(workers, scheduler, log_dir=out / "workers")
     ev = Evaluator(study, runner, out, progress)

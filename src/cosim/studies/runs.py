@@ -23,7 +23,7 @@ import cosim
 from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.files import MAX_SPEC, parse_json, read_text
+from cosim.files import MAX_SPEC, named_by_orchestration, parse_json, read_text, same_file
 from cosim import options, schema
 from cosim.execution import algorithms
 
@@ -217,3 +217,35 @@ def check_track_spec(spec, where: str) -> dict | None:
     if spec.get("kind", "iso8608") != "iso8608":
         raise CosimError(f"{where}.kind: {spec['kind']!r}: only 'iso8608' roads are generated per run")
     return dict(spec, kind="iso8608")
+
+
+def study_inputs(path, bases: list, spec: dict, what: str = "study") -> list[tuple[Path, str]]:
+    """Every file a study reads: the study file, its base orchestration(s) (``bases``: loaded
+    orchestrations) with their FMU and track files, and any case's own orchestration."""
+    out = [(Path(path), f"the {what} file read")]
+    for base in bases:
+        out += [(p, f"the {what}'s base orchestration" if name == "the orchestration read" else name)
+                for p, name in named_by_orchestration(base.path, base.raw)]
+    for case in spec.get("cases", []) if isinstance(spec.get("cases"), list) else []:
+        if isinstance(case, dict) and isinstance(case.get("orchestration"), str):
+            out.append((Path(path).parent / case["orchestration"], "a case's orchestration"))
+    return out
+
+
+def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marker: str | None, what: str) -> None:
+    """``out`` as a study's output folder: not a file; if it exists and holds anything, it must be this
+    kind of study's folder (it has ``marker``); and none of ``inputs`` may be a file the study writes
+    there (``owned``: its names, folders included)."""
+    if out.exists() and not out.is_dir():
+        raise CosimError(f"-o {out}: is a file; expected the {what}'s output folder (made if missing)")
+    if marker and out.is_dir() and not (out / marker).exists() and \
+            any(not f.name.startswith(".") for f in out.iterdir()):
+        raise CosimError(f"-o {out}: holds files and no {marker}, so it is not a {what}'s folder; cosim would "
+                         f"write {', '.join(owned)} into it; give a new or empty folder")
+    for p, name in inputs:
+        for own in owned:
+            target = out / own
+            inside = target.is_dir() and Path(p).resolve().is_relative_to(target.resolve())
+            if inside or same_file(target, Path(p)):
+                raise CosimError(f"-o {out}: the {what} writes {target}, which is {name} ({p}); give another "
+                                 f"output folder")
