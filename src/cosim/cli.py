@@ -67,6 +67,11 @@ def _cmd_track(args) -> int:
     from cosim import tracks as track
 
     gen = {"kind": args.kind}
+    if args.kind == "iso8608" and not args.n_min < args.n_max:
+        raise CosimError(f"track iso8608: --n-min {args.n_min:g} must be below --n-max {args.n_max:g} cycle/m")
+    if args.kind in ("fra", "german") and not args.min_wavelength < args.max_wavelength:
+        raise CosimError(f"track {args.kind}: --min-wavelength {args.min_wavelength:g} must be below "
+                         f"--max-wavelength {args.max_wavelength:g} m")
     if args.kind == "step" and args.ds is not None:
         raise CosimError("track step --ds: a step track holds its two heights exactly, it has no sample spacing")
     ds = {} if args.ds is None else {"ds": args.ds}
@@ -477,15 +482,17 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--wavelength", type=POSITIVE, default=10.0, help="sine wavelength [m]")
     t.add_argument("--length", type=POSITIVE, default=1000.0, help="track length [m]")
     t.add_argument("--class", dest="road_class", default="C", help="ISO 8608 class A..H")
-    t.add_argument("--G", type=POSITIVE, help="Gd(n0) [m^3] at n0 = 0.1 cycle/m (overrides --class)")
+    t.add_argument("--G", type=_number(float, 0.0, high=1.0),
+                   help="Gd(n0) [m^3] at n0 = 0.1 cycle/m (overrides --class; class H is 0.016)")
     options.add_arguments(t, "speed", default_note={"speed": "20; with --duration it sets the length"}, speed=20.0)
     t.add_argument("--duration", type=POSITIVE, help="run duration [s] the track must cover at --speed")
     t.add_argument("--ds", type=POSITIVE, help="sample spacing [m] (default: 0.05; bump 0.01, sine wavelength/200, "
                                                "kink 0.1, curve 0.5; a step has none)")
     t.add_argument("--n-min", type=POSITIVE, default=0.011, help="lowest spatial frequency [cycle/m]")
     t.add_argument("--n-max", type=POSITIVE, default=2.83, help="highest spatial frequency [cycle/m]")
-    t.add_argument("--waviness", type=POSITIVE, default=2.0, help="ISO 8608 exponent w")
-    t.add_argument("--seed", type=int, default=1)
+    t.add_argument("--waviness", type=_number(float, 0.0, high=10.0), default=2.0,
+                   help="ISO 8608 exponent w (the standard's roads: 2)")
+    t.add_argument("--seed", type=_number(int, 0, True, 2 ** 63 - 1), default=1, help="random seed (>= 0)")
     t.add_argument("--level", help="rail: FRA class 1-6 (default 6) or German 'low'/'high' interference")
     t.add_argument("--min-wavelength", type=POSITIVE, default=3.0, help="rail irregularities: shortest [m]")
     t.add_argument("--max-wavelength", type=POSITIVE, default=120.0, help="rail irregularities: longest [m]")

@@ -108,6 +108,13 @@ def identify(path, displacement: str = "rig.x", force: str = "rig.load_cell", st
              fit: str = "kcb", band: tuple | None = None, segment: float | None = None, plot=None,
              admittance: str | None = None) -> dict:
     """H1 estimate of F/x from a rig log, a k/c/b fit and the strut's own admittance."""
+    inputs = [(path, "the log read")]
+    if plot:  # refused before the work, like every output
+        from cosim.files import check_target
+
+        if Path(plot).suffix.lower() not in (".png", ".svg"):
+            raise CosimError(f"--plot {plot}: the plot file must end in .png or .svg")
+        check_target(plot, inputs, "plot", "--plot")
     fk, Hk, band, meta = measured(path, displacement, force, band, segment)
     params = json.loads(meta.get("parameters", "{}"))
     fmus = json.loads(meta.get("fmus", "{}"))
@@ -130,11 +137,11 @@ def identify(path, displacement: str = "rig.x", force: str = "rig.load_cell", st
                      **({"theory_magnitude": float(abs(G[i])), "theory_phase_deg": float(np.degrees(np.angle(G[i])))}
                         if G is not None else {})} for i in pick]
     if plot:
-        out["plot"] = str(bode_plot(plot, fk, Hk, G, out.get("fit"), Path(path).name))
+        out["plot"] = str(bode_plot(plot, fk, Hk, G, out.get("fit"), Path(path).name, inputs))
     return out
 
 
-def bode_plot(path, f, H, G=None, fit=None, title=""):
+def bode_plot(path, f, H, G=None, fit=None, title="", inputs=()):
     """Magnitude [N/m] and phase [°] of the measured response, the theory and the fit, to PNG/SVG."""
     import matplotlib
 
@@ -161,14 +168,9 @@ def bode_plot(path, f, H, G=None, fit=None, title=""):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    from cosim.files import writing
+    from cosim.review.plot import save
 
-    try:
-        with writing(path, what="plot") as tmp:
-            fig.savefig(tmp, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
-    finally:
-        plt.close(fig)
-    return Path(path)
+    return save(fig, path, inputs)
 
 
 def format_table(res: dict) -> str:

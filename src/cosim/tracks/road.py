@@ -50,6 +50,9 @@ def iso8608(road_class: str | None = "C", G: float | None = None, length: float 
     j = np.arange(n_samples // 2 + 1)
     n = j * dn
     band = (n >= n_min) & (n <= n_max)
+    if not band.any():
+        raise CosimError(f"ISO 8608 road: no frequency j/length = j·{dn:g} cycle/m lies in n_min–n_max = "
+                         f"{n_min:g}–{n_max:g} cycle/m; give a longer track or a wider band")
     amp = np.zeros(len(j))
     amp[band] = np.sqrt(2.0 * G * (n[band] / ISO8608_N0) ** (-waviness) * dn)
     rng = np.random.default_rng(seed)
