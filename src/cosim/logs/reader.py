@@ -141,8 +141,24 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     dtype = _row_dtype(names, keep)
     log = LogStream(path, names, keep, meta, atts, status.complete, status=status)
     raw = _messages_indexed(path, start, end) if has_summary else _messages_streamed(path, start, end)
-    log.chunks = _batches(raw, dtype, keep, chunk_messages)
+    log.chunks = _sized(_batches(raw, dtype, keep, chunk_messages), path, len(names))
     return log
+
+
+class _WrongSize(Exception):
+    """A /cosim message whose size is not the one its signal list makes: (got, expected) bytes."""
+
+
+def _sized(chunks, path, n_signals: int):
+    """``chunks``, with a message of the wrong size one line: the file is not a log cosim wrote."""
+    from cosim.errors import CosimError
+
+    try:
+        yield from chunks
+    except _WrongSize as e:
+        got, want = e.args
+        raise CosimError(f"{path}: not a cosim log: a {TOPIC} message holds {got} bytes where its {n_signals} "
+                         f"signals and the time make {want}") from None
 
 
 def log_file(path) -> Path:
@@ -181,6 +197,9 @@ def _signal_names(metadata: dict, path) -> list[str]:
     if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
         raise CosimError(f"{path}: not a cosim log: its {TOPIC} channel does not declare cosim's signal list "
                          f"(an MCAP file written by another program?)")
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise CosimError(f"{path}: not a cosim log: its {TOPIC} channel names the signal {twice!r} twice")
     return names
 
 
@@ -307,6 +326,8 @@ def _chunk_payloads(data: bytes, cid: int, size: int, start, end) -> bytes:
     while pos < len(data):
         op, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
         if op == _MESSAGE and int.from_bytes(data[pos + 9:pos + 11], "little") == cid:
+            if length + 9 - _HEAD != size:
+                raise _WrongSize(length + 9 - _HEAD, size)
             t = int.from_bytes(data[pos + 15:pos + 23], "little")
             if (start is None or t >= start) and (end is None or t < end):
                 out.append(data[pos + _HEAD:pos + 9 + length])
@@ -338,6 +359,8 @@ def _batches(raw, dtype: np.dtype, keep: list[str], n: int):
     """Decode blocks of whole payloads (each a multiple of the message size) into batches of n."""
     pending, count = [], 0
     for block in raw:
+        if len(block) % dtype.itemsize:
+            raise _WrongSize(len(block), dtype.itemsize)
         pending.append(block)
         count += len(block) // dtype.itemsize
         if count >= n:

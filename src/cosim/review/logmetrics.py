@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.review import analysis, metrics
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 
 # name: (number of signals (None: any), unit ('=' the signal's own), description)
 METRICS = {
@@ -55,23 +55,36 @@ def parse(text: str) -> Spec:
     if not signals or (want is not None and len(signals) != want):
         raise CosimError(f"metric {text!r}: expected {want or 'one or more'} signal(s) after '{name}:'")
     params = {}
+    allowed = PARAMS.get(name, {})
     for kv in filter(None, (p.strip() for p in opts.split(","))):
-        k, eq, v = kv.partition("=")
+        k, eq, v = (x.strip() for x in kv.partition("="))
         if not eq:
-            raise CosimError(f"metric {text!r}: parameter {kv!r} should be key=value")
-        try:
-            params[k.strip()] = float(v)
-        except ValueError:
-            params[k.strip()] = v.strip()
+            raise CosimError(f"metric {shown(text)}: parameter {shown(kv)} should be key=value")
+        if k not in allowed:
+            raise CosimError(f"metric {shown(text)}: {name} has no parameter {shown(k)}" +
+                             (f"; its parameters are {', '.join('@' + a for a in allowed)}" if allowed else ""))
+        kind = allowed[k]
+        if isinstance(kind, tuple):
+            if v not in kind:
+                raise CosimError(f"metric {shown(text)}: @{k}: expected one of {', '.join(kind)}, got {shown(v)}")
+            params[k] = v
             continue
-        x = params[k.strip()]
-        if not math.isfinite(x) or (k.strip() in POSITIVE and x <= 0):
-            raise CosimError(f"metric {text!r}: @{k.strip()}: expected a finite number"
-                             f"{' > 0' if k.strip() in POSITIVE else ''}, got {v.strip()}")
+        try:
+            x = float(v)
+        except ValueError:
+            x = math.nan
+        if not math.isfinite(x) or (kind == "positive" and x <= 0):
+            raise CosimError(f"metric {shown(text)}: @{k}: expected a finite number"
+                             f"{' > 0' if kind == 'positive' else ''}, got {shown(v)}")
+        params[k] = x
     return Spec(text, name, signals, params)
 
 
-POSITIVE = ("step", "axle_load", "speed")  # metric parameters that are sizes
+# the @key=value parameters each metric takes: "positive", "number" or the words it accepts
+_LOAD = {"axle_load": "positive", "speed": "positive"}
+PARAMS = {"n_mv": {"window": "positive"}, "sperling_wz": {"direction": ("vertical", "lateral")},
+          "dynamic_tyre_load": {"static": "number"}, "settling_time": {"final": "number"},
+          "h2_step": {"step": "positive"}, "sum_y": _LOAD, "sum_y_ratio": _LOAD}
 
 
 DEFAULTS = [("j1", "body.top.z.a"), ("iso2631_wk", "body.top.z.a"), ("sperling_wz", "body.top.z.a"),

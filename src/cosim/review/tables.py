@@ -78,8 +78,15 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
         where = f"--start {start:g}" if start is not None else str(path)
         raise CosimError(f"{where}: {t.size} logged points from there; the log spans "
                          f"{data.time[0]:g}–{data.time[-1]:g} s and modes need at least {MIN_MODE_POINTS}")
-    Y = np.column_stack([x[keep] for x in data.signals.values()])
-    found = analysis.identify_modes(t, Y, levels=levels)
+    moving = {n: x[keep] for n, x in data.signals.items() if np.all(np.isfinite(x[keep])) and np.ptp(x[keep]) > 0}
+    if not moving:
+        raise CosimError(f"{path}: {', '.join(data.signals)} do not move from {t[0]:g} s on (constant or not "
+                         f"finite); modes need a signal that responds")
+    Y = np.column_stack(list(moving.values()))
+    try:
+        found = analysis.identify_modes(t, Y, levels=levels)
+    except (np.linalg.LinAlgError, ValueError) as e:
+        raise CosimError(f"{path}: no modes could be identified from {', '.join(moving)}: {e}") from None
     z_min = min((m["damping_ratio"] for m in found), default=None)
     if as_json:
         return json.dumps({"log": str(path), "signals": list(data.signals), "modes": found,

@@ -360,6 +360,10 @@ def make_runner(workers: int = 2, scheduler=None, retries: int = 1, log_dir=None
     return LocalRunner(workers, retries=retries, log_dir=log_dir)
 
 
+ROW_KEYS = {"run", "index", "case", "values", "seed", "status", "error", "metrics", "metrics_key", "wall_time_s",
+            "attempts", "log"}  # what cosim.studies.worker.row_of writes
+
+
 def finished_row(run_dir: Path, metrics_key: str, specs: list[dict]) -> dict | None:
     """The stored row of a finished run (metrics recomputed from its log if the list changed), or None."""
     p = run_dir / RESULT
@@ -369,8 +373,9 @@ def finished_row(run_dir: Path, metrics_key: str, specs: list[dict]) -> dict | N
         row = json.loads(p.read_text())
     except (json.JSONDecodeError, OSError):
         return None
-    if row.get("status") != "ok":
-        return None
+    if not isinstance(row, dict) or row.get("status") != "ok" or not ROW_KEYS <= set(row) or \
+            not isinstance(row.get("metrics"), dict):
+        return None  # not a result this batch wrote whole: the run is done again
     if row.get("metrics_key") != metrics_key:
         log = run_dir / "run.mcap"
         if not log.exists():
