@@ -20,7 +20,7 @@ import time
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 
 DONE = ".cosim-extracted"  # marker written last; its mtime is the folder's last use
 KEEP_DAYS = 30
@@ -69,8 +69,8 @@ def safe_extract(archive: Path, dest: Path) -> Path:
             for name in z.namelist():
                 p = PurePosixPath(name.replace("\\", "/"))
                 target = (dest / p).resolve()
-                if p.is_absolute() or ":" in name or not str(target).startswith(str(dest)):
-                    raise CosimError(f"{archive}: archive member {name!r} would be written outside the "
+                if p.is_absolute() or ":" in name or not target.is_relative_to(dest):
+                    raise CosimError(f"{archive}: archive member {shown(name)} would be written outside the "
                                      f"extraction folder")
             z.extractall(dest)
     except (zipfile.BadZipFile, EOFError) as e:

@@ -43,6 +43,7 @@ import contextlib
 import csv
 import itertools
 import json
+import math
 import os
 import signal
 import sys
@@ -53,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import CosimError, RunInterrupted
+from cosim.errors import CosimError, RunInterrupted, shown
 from cosim.files import write_text
 from cosim import schema
 from cosim.studies import derived as _derived
@@ -120,13 +121,25 @@ def _count(n: float, where: str) -> None:
                          f"or use a coarser grid")
 
 
+def _canonical(v):
+    """``v`` with every number a float: 1000, 1000.0 and 1e3 set the same parameter value."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return float(v)
+    if isinstance(v, list):
+        return [_canonical(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _canonical(x) for k, x in v.items()}
+    return v
+
+
 def _distinct(values: list, where: str) -> list:
     """An axis without repeats: the same run twice would race for one output folder."""
     seen = set()
     for v in values:
-        key = json.dumps(v, sort_keys=True)
+        key = json.dumps(_canonical(v), sort_keys=True)
         if key in seen:
-            raise CosimError(f"{where}: the value {v!r} is given twice; give each grid value once")
+            raise CosimError(f"{where}: the value {shown(v)} is given twice (1000 and 1e3 are one value); give "
+                             f"each grid value once")
         seen.add(key)
     return values
 
@@ -205,6 +218,11 @@ def load(path, extra: dict | None = None) -> BatchSpec:
     common = spec.get("set", {})  # the file's shape is its schema's (cosim/schema/batch.schema.json)
     cases = spec.get("cases", [{"name": "", "set": {}}])
     case_list, bases, case_cs, case_track = [], {spec["orchestration"]: (base, base_raw)}, {}, {}
+    named = [str(c.get("name", i)) for i, c in enumerate(cases)]
+    for i, name in enumerate(named):
+        if name in named[:i]:
+            raise CosimError(f"{path}: cases[{i}].name: {shown(name)} is also the name of cases[{named.index(name)}]; "
+                             f"give each case its own name")
     for i, c in enumerate(cases):
         key = json.dumps(c["vehicle"], sort_keys=True) if "vehicle" in c else c.get("orchestration", spec["orchestration"])
         if key not in bases:
@@ -292,7 +310,19 @@ def load(path, extra: dict | None = None) -> BatchSpec:
         best = _best.check(spec["best"], [m["name"] for m in metric_specs] if study is None
                            else CRITICAL_SPEED_COLUMNS, [k for k in vkeys if k not in derived],
                            [c[0] for c in case_list], f"{path}: best")
+    _check_windows(metric_specs, runs, path)
     return BatchSpec(path, spec, base, runs, metric_specs, log_signals, vkeys, reference, study, best)
+
+
+def _check_windows(specs: list[dict], runs: list, path: Path) -> None:
+    """A metric window that starts at or after a run's stop time would be computed on nothing."""
+    for i, m in enumerate(specs):
+        lo = (m.get("window") or [None])[0]
+        late = [r for r in runs if lo is not None and lo >= float(r.raw.get("stop_time", math.inf))]
+        if late:
+            raise CosimError(f"{path}: metrics[{i}].window: starts at {lo:g} s, at or after the stop time "
+                             f"{float(late[0].raw['stop_time']):g} s of run {late[0].index}; the metric would "
+                             f"have no point")
 
 
 def _case_base(path: Path, case: dict, i: int):

@@ -57,6 +57,8 @@ def check(spec, where: str) -> dict:
     if win is not None and not (isinstance(win, list) and len(win) == 2
                                 and all(w is None or isinstance(w, (int, float)) for w in win)):
         raise CosimError(f"{where}.window: expected [start, end] in s (null for open), got {win!r}")
+    if win is not None and None not in win and not win[0] < win[1]:
+        raise CosimError(f"{where}.window: the start {win[0]:g} s must come before the end {win[1]:g} s")
     if not isinstance(spec.get("args", {}), dict):
         raise CosimError(f"{where}.args: expected an object of keyword arguments")
     return spec
@@ -81,6 +83,10 @@ def evaluate(spec: dict, log) -> float:
         keep &= t >= lo
     if hi is not None:
         keep &= t <= hi
+    if keep.sum() < 2:
+        span = f"{'start' if lo is None else lo}–{'end' if hi is None else hi} s"
+        raise CosimError(f"metric {spec['name']!r}: window {span} holds {int(keep.sum())} logged point(s) of the "
+                         f"run's {t[0]:g}–{t[-1]:g} s" if t.size else f"metric {spec['name']!r}: the log is empty")
     arrays = []
     for s in signals(spec):
         if s not in log:
