@@ -391,11 +391,22 @@ def _cmd_optimize(args) -> int:
     return 0 if res.feasible else 1
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Option help with the default where there is one to show: not for a switch, an option without a
+    default, or a help text that already says its default."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default in (None, False, True, argparse.SUPPRESS) or action.nargs == 0 or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes in one line, like every other user error; option help shows the defaults."""
 
     def __init__(self, *a, **kw):
-        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kw.setdefault("formatter_class", _Help)
         super().__init__(*a, **kw)
 
     def error(self, message):

@@ -270,7 +270,7 @@ def _check_parameters(orch: Orchestration, sets) -> None:
     """Every parameter value against its variable; one set by ``sets`` is named as that option."""
     for inst, spec in orch.instances.items():
         for pname, value in spec.get("parameters", {}).items():
-            setting = next((s for s in sets if s.split("=", 1)[0] == f"{inst}.{pname}"), None)
+            setting = next((s for s in reversed(sets) if matches(f"{inst}.{pname}", s.split("=", 1)[0])), None)
             if setting is None:
                 _check_parameter(orch, inst, pname, value, f"{orch.path}: instances.{inst}.parameters.{pname}")
                 continue

@@ -101,9 +101,12 @@ def open_partial(path: Path):
     part = partial_path(path)
     if path.is_dir():
         raise CosimError(f"{path}: is a folder; expected the name of an MCAP log file")
+    if part.is_symlink() or (part.exists() and not part.is_file()):
+        raise CosimError(f"{part}: is a symbolic link or not a regular file; cosim writes the log's partial "
+                         f"file itself there: move it away and run again")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(part, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(part, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
     except OSError as e:
         raise CosimError(f"{path}: cannot write the log: {e.strerror}") from None
     if not lock(fd):

@@ -145,6 +145,12 @@ def compare(paths, signals=None, reference: int = 0, chunk_messages: int = 65536
         raise CosimError(f"{', '.join(empty)}: the log has no message")
     t0 = max(s[0] for s in spans) - 1e-9
     t1 = min(s[1] for s in spans) + 1e-9
+    cut = [f"{p} runs {a:g}–{b:g} s" for p, (a, b, _) in zip(paths, spans) if a < t0 - 1e-6 or b > t1 + 1e-6]
+    if cut:
+        import warnings
+
+        warnings.warn(f"compared over the common time span {t0 + 1e-9:g}–{t1 - 1e-9:g} s only: {'; '.join(cut)}",
+                      stacklevel=2)
     others = [_Aligned(p, common, chunk_messages) if k != reference else None for k, p in enumerate(paths)]
     acc = {(n, k): dict(n=0, s2=0.0, pk=0.0, lo=np.inf, hi=-np.inf, d2=0.0)
            for n in common for k in range(len(paths))}

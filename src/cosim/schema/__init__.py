@@ -76,6 +76,10 @@ def message(err: jsonschema.ValidationError) -> str:
         return f"{where}: expected a number {_BOUNDS[err.validator]} {err.validator_value:g}, got {shown(err.instance)}"
     if err.validator == "enum":
         return f"{where}: {shown(err.instance)} is not one of {', '.join(map(str, err.validator_value))}"
+    if err.validator == "maxLength":
+        return f"{where}: {shown(err.instance)} is longer than {err.validator_value} characters"
+    if err.validator == "pattern":
+        return f"{where}: {shown(err.instance)} does not match {err.validator_value}"
     if err.validator == "type":
         kinds = err.validator_value if isinstance(err.validator_value, list) else [err.validator_value]
         return f"{where}: expected {' or '.join(kinds)}, got {shown(err.instance)}"

@@ -9,7 +9,7 @@ from pathlib import Path
 from lxml import etree
 
 from cosim import orchestration as _orch
-from cosim.errors import CosimError
+from cosim.errors import CosimError, clip, shown
 from cosim.files import parse_json
 from cosim.schema import unknown_keys
 from cosim.fmi.extract import extracted
@@ -46,9 +46,9 @@ def _value(p, where: str):
             try:
                 return conv(e.get("value"))
             except (TypeError, ValueError):
-                raise CosimError(f"{where}: parameter {p.get('name')!r}: expected a {vtype} value, "
-                                 f"got {e.get('value')!r}") from None
-    raise CosimError(f"{where}: parameter {p.get('name')!r}: no Real, Integer, Boolean or String value")
+                raise CosimError(f"{where}: parameter {shown(p.get('name'))}: expected a {vtype} value, "
+                                 f"got {shown(e.get('value'))}") from None
+    raise CosimError(f"{where}: parameter {shown(p.get('name'))}: no Real, Integer, Boolean or String value")
 
 
 def _inside(dest: Path, member, where: str, what: str) -> Path:
@@ -109,9 +109,10 @@ def to_raw(path) -> tuple[dict, Path]:
 
         def bind(binding, where, component=None):
             src = binding.get("source")
+            at = f"{ssd}: {where}"
             if src is not None:
-                pset = _parse(z, src, f"{ssd}: {where}")
-                prefix = ""
+                pset = _parse(z, src, at)
+                prefix, at = "", f"{path}: {clip(src, 60)} (bound in {where})"
             else:
                 pset = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
                 prefix = binding.get("prefix", "")
@@ -121,9 +122,9 @@ def to_raw(path) -> tuple[dict, Path]:
                 full = prefix + p.get("name", "")
                 inst, var = (component, full) if component else full.partition(".")[::2]
                 if inst not in instances or not var:
-                    raise CosimError(f"{ssd}: {where}: parameter {full!r} names no component; components "
+                    raise CosimError(f"{at}: parameter {shown(full)} names no component; components "
                                      f"are {', '.join(instances)}")
-                instances[inst]["parameters"][var] = _value(p, f"{ssd}: {where}")
+                instances[inst]["parameters"][var] = _value(p, at)
 
         for b in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             bind(b, f"System {system.get('name')!r}")

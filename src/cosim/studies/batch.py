@@ -183,8 +183,11 @@ def sample_values(spec, where: str) -> list[dict]:
     method, n, seed = spec.get("method", "lhs"), spec.get("n"), int(spec.get("seed", 0))
     if method not in ("lhs", "random"):
         raise CosimError(f"{where}.method: {method!r} is not one of lhs, random")
-    if not isinstance(n, int) or n < 1:
-        raise CosimError(f"{where}.n: expected a number of samples ≥ 1, got {n!r}")
+    if isinstance(n, float) and n.is_integer():
+        n = int(n)  # 1e3 in JSON
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise CosimError(f"{where}.n: expected a whole number of samples ≥ 1, got {shown(n)}")
+    _count(n, f"{where}.n")
     _count(n, f"{where}.n")
     keys = list(spec["bounds"])
     lo, hi = [], []

@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.coupling.energy import CouplingEnergyWarning
-from cosim.errors import CosimError, SimulationStopped
+from cosim import options
+from cosim.errors import CosimError, SimulationStopped, shown
 
 SAMPLE_TIME = 0.005  # [s] the trials' logs are decimated to about this (200 Hz)
 
@@ -165,6 +166,12 @@ def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0
     if not (0.0 < v_min < v_max):
         raise CosimError(f"critical speed: expected 0 < --min < --max, got {v_min} and {v_max} m/s")
     orch = _orch.load(path, sets=list(sets), speed=v_min)  # validates everything once, builds FMUs
+    if disturbance:  # checked as --disturb, before the first trial
+        try:
+            _orch.load(path, sets=[*sets, disturbance], speed=v_min)
+        except CosimError as e:
+            problem = e.problem if isinstance(e, options.OptionError) else str(e)
+            raise CosimError(f"--disturb {shown(disturbance)}: {problem}") from None
     disturbance = disturbance or _default_disturbance(orch)
     if not signals:
         signals = [f"{n}.cog.{c}.x" for n, spec in orch.instances.items() if spec["fmu"] == "wheelset"

@@ -121,6 +121,15 @@ def load(path, extra: dict | None = None) -> Study:
         bounds[k] = (float(b[0]), float(b[1]))
     for k in [*common, *bounds]:
         study_runs.check_key(k, base, str(path))
+    for k in bounds:  # the optimiser varies numbers
+        if study_runs.is_json_path(k, base.raw):
+            continue
+        pattern, param = k.split(".", 1)
+        for inst in _orch.match_instances(pattern, base.instances):
+            var = base.fmus[inst].variables.get(param)
+            if var is not None and var.type not in ("Real", "Integer"):
+                raise CosimError(f"{path}: parameters.{k}: {inst}.{param} is a {var.type} parameter; an "
+                                 f"optimisation varies Real or Integer ones")
     design_set = spec.get("design_set", {})
     for k in design_set:
         study_runs.check_key(k, base, f"{path}: design_set")

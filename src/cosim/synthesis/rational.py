@@ -75,6 +75,8 @@ def parse_rational(text: str) -> Rational:
         raise ValueError("expected numbers separated by spaces or commas on each side of '/'") from None
     if not num or not den:
         raise ValueError("empty numerator or denominator")
+    if not any(num) or not any(den):
+        raise ValueError("the function is zero" if any(den) else "the denominator is zero")
     if len(num) > MAX_DEGREE + 1 or len(den) > MAX_DEGREE + 1:
         raise ValueError(f"{max(len(num), len(den))} coefficients: expected at most {MAX_DEGREE + 1} "
                          f"(degree {MAX_DEGREE}) on each side")
