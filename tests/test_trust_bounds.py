@@ -211,3 +211,180 @@ def test_track_sample_spacing_and_a_kink_off_the_track(tmp_path):
     one_line(cosim_cli("track", "step", "--ds", "1", "-o", out), "step", "no sample spacing")
     one_line(cosim_cli("track", "kink", "--at", "200", "--span", "600", "--length", "400", "-o", out),
              "kink", "0–400 m")
+
+
+# -- a second audit's cases (330 tried; these failed) ---------------------------------------------
+
+def _study(tmp_path, name, orch, **spec):
+    """A batch or optimisation file ``name`` over the orchestration file ``orch``."""
+    spec = {"orchestration": str(orch), "set": {"stop_time": 0.2},
+            "metrics": [{"name": "rms", "fn": "rms", "signal": "body.top.z.a"}], **spec}
+    if "objective" in spec:  # an optimisation: its metrics are its objective and constraints
+        del spec["metrics"]
+    path = tmp_path / name
+    path.write_text(json.dumps(spec))
+    return path
+
+
+def _copy_orch(path):
+    raw = json.loads((ORCH / "quarter_car_parallel_inerter.json").read_text())
+    raw["track"]["file"] = str(ORCH / raw["track"]["file"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(raw))
+    return path
+
+
+def test_a_study_never_writes_onto_a_file_it_reads(tmp_path, built_fmus):
+    """optimize --output onto its base orchestration replaced it (after every run); a batch whose
+    orchestration was OUT/summary.csv replaced it with the summary; -o a folder of other files wrote
+    into it."""
+    base = _copy_orch(tmp_path / "qps.json")
+    before = base.read_bytes()
+    opt = _study(tmp_path, "op.json", base, parameters={"strut.b": [0, 20]},
+                 objective={"name": "rms", "fn": "rms", "signal": "body.top.z.a"},
+                 optimizer={"maxiter": 1, "popsize": 1})
+    one_line(cosim_cli("optimize", opt, "-o", tmp_path / "o", "-j", "1", "--output", base),
+             "--output", "base orchestration")
+    assert base.read_bytes() == before and not (tmp_path / "o" / "runs").exists()
+    folder = tmp_path / "dirX"
+    orch = _copy_orch(folder / "summary.csv")
+    (folder / "batch.json").write_text("{}")  # a batch's folder, so only the input rule can refuse it
+    batch = _study(tmp_path, "b.json", orch, grid={"strut.b": [1.0]})
+    one_line(cosim_cli("batch", batch, "-o", folder), "summary.csv", "base orchestration")
+    assert json.loads(orch.read_text())["instances"]
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "summary.csv").write_text("mine")
+    one_line(cosim_cli("batch", _study(tmp_path, "b2.json", base, grid={"strut.b": [1.0]}), "-o", foreign),
+             "holds files and no batch.json")
+    assert (foreign / "summary.csv").read_text() == "mine"
+
+
+def test_identify_never_plots_onto_its_log(tmp_path, log):
+    rig = tmp_path / "riglog.png"
+    rig.write_bytes(log.read_bytes())
+    one_line(cosim_cli("identify", rig, "--plot", rig), "--plot", "the log read")
+    assert rig.read_bytes() == log.read_bytes()
+    one_line(cosim_cli("identify", log, "--plot", tmp_path / "x.mcap"), ".png or .svg")
+
+
+def test_study_sizes_and_values_are_bounded(tmp_path, built_fmus):
+    base = _copy_orch(tmp_path / "qps.json")
+    huge = _study(tmp_path, "op.json", base, parameters={"strut.b": [0, 20]},
+                  objective={"name": "rms", "fn": "rms", "signal": "body.top.z.a"},
+                  optimizer={"maxiter": 10000, "popsize": 1000})
+    one_line(cosim_cli("optimize", huge, "-o", tmp_path / "o"), "1e+07 runs", "popsize")  # was 24 GB
+    cases = [({"grid": {"strut.c": [1000, 1e3]}}, "given twice"),
+             ({"cases": [{"name": "a", "set": {}}, {"name": "a", "set": {"strut.b": 2}}]}, "cases[1].name"),
+             ({"grid": {"strut.b": [1.0]}, "metrics": [{"name": "r", "fn": "rms", "signal": "body.top.z.a",
+                                                          "window": [5, 1]}]}, "must come before the end"),
+             ({"grid": {"strut.b": [1.0]}, "metrics": [{"name": "r", "fn": "rms", "signal": "body.top.z.a",
+                                                          "window": [100, None]}]}, "stop time 0.2 s"),
+             ({"sample": {"n": 1e9, "bounds": {"strut.b": [0, 10]}}}, "1e+09 runs")]
+    for spec, expected in cases:
+        one_line(cosim_cli("batch", _study(tmp_path, "b.json", base, **spec), "--dry-run"), expected)
+
+
+def test_a_batch_reruns_a_result_it_did_not_write_whole(tmp_path, built_fmus):
+    """A result.json without its 'error' key was a KeyError on resume."""
+    batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]})
+    out = tmp_path / "out"
+    assert cosim_cli("batch", batch, "-o", out, "--no-progress").returncode == 0
+    result = next((out / "runs").glob("*/result.json"))
+    result.write_text(json.dumps({"status": "ok", "metrics": {"rms": 1.0}}))
+    r = cosim_cli("batch", batch, "-o", out, "--no-progress")
+    assert r.returncode == 0 and "0 already finished" in r.stdout, r.stdout + r.stderr
+    assert json.loads(result.read_text())["metrics"]["rms"] != 1.0
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["iso8608", "--waviness", "1e300"], "--waviness"),  # wrote an all-NaN track
+    (["iso8608", "--n-min", "3", "--n-max", "1"], "below --n-max"),  # wrote an all-zero track
+    (["iso8608", "--length", "10", "--n-min", "2.81", "--n-max", "2.83"], "no frequency"),
+    (["iso8608", "--seed", "-1"], "--seed"),  # a numpy traceback
+])
+def test_road_generator_arguments(tmp_path, args, expected):
+    one_line(cosim_cli("track", *args, "-o", tmp_path / "t.csv"), expected)
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_times_beyond_the_logs_clock_are_refused_up_front(tmp_path, built_fmus):
+    """start_time 1e15 s overflowed the 64-bit nanosecond stamps: a traceback and a stale .partial."""
+    raw = json.loads(QUARTER.read_text())
+    raw.pop("track")
+    raw.update(start_time=1e15, stop_time=1e15 + 0.5)
+    path = tmp_path / "o.json"
+    path.write_text(json.dumps(raw))
+    one_line(cosim_cli("run", path, "-o", tmp_path / "x.mcap"), "start_time", "1e+09")
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def test_metric_parameters_and_modes_of_a_constant_signal(log):
+    for spec, expected in (("settling_time:body.top.z.x@final=abc", "@final"),  # UFuncNoLoopError
+                           ("dynamic_tyre_load:tyre.load@static=abc", "@static"),
+                           ("rms:body.top.z.a@zz=1", "no parameter 'zz'"),  # was ignored
+                           ("sperling_wz:body.top.z.a@direction=up", "vertical, lateral")):
+        one_line(cosim_cli("metrics", log, "--metrics", spec), expected)
+    one_line(cosim_cli("modes", log, "--signals", "body.bottom.z.K"), "do not move")  # a LinAlgError
+
+
+def _cosim_like(path, names, sizes):
+    """An MCAP with a /cosim channel declaring ``names`` and messages of ``sizes`` bytes."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema("cosim", "ros2msg", b"")
+        cid = w.register_channel("/cosim", "cdr", sid, metadata={"signals": json.dumps(names)})
+        for i, n in enumerate(sizes):
+            w.add_message(cid, log_time=i * 1000, data=bytes(n), publish_time=i * 1000)
+        w.finish()
+    return path
+
+
+def test_a_crafted_cosim_channel_is_not_a_cosim_log(tmp_path):
+    short = _cosim_like(tmp_path / "short.mcap", ["a", "b"], [28, 20, 28])  # 4 + 8 · 3 = 28
+    twice = _cosim_like(tmp_path / "twice.mcap", ["a", "a"], [28, 28])
+    for cmd in ("review", "export"):
+        extra = ("--csv", tmp_path / "x.csv") if cmd == "export" else ()
+        one_line(cosim_cli(cmd, short, *extra), "not a cosim log", "20 bytes")
+        one_line(cosim_cli(cmd, twice, *extra), "not a cosim log", "'a' twice")
+
+
+def test_compare_says_when_it_cuts_a_run(tmp_path, log, built_fmus):
+    short = tmp_path / "short.mcap"
+    assert cosim_cli("run", QUARTER, "--stop-time", "0.1", "-o", short, "-q").returncode == 0
+    r = cosim_cli("compare", log, short, "--signals", "body.top.z.a")
+    assert r.returncode == 0 and "common time span 0–0.1 s" in r.stderr and "runs 0–0.3 s" in r.stderr, r.stderr
+
+
+def test_a_partial_file_that_is_a_link_is_never_written(tmp_path, built_fmus):
+    target = tmp_path / "empty.json"
+    target.write_text("")
+    (tmp_path / "x.mcap.partial").symlink_to(target)
+    one_line(cosim_cli("run", QUARTER, "--stop-time", "0.05", "-o", tmp_path / "x.mcap"), "symbolic link")
+    assert target.read_text() == "" and not (tmp_path / "x.mcap").exists()
+
+
+def test_a_disturbance_is_checked_as_the_flag(tmp_path, built_fmus):
+    one_line(cosim_cli("critical-speed", ORCH / "restrained_wheelset.json", "--disturb", "nobody.x=1",
+                       "--workers", "1"), "--disturb 'nobody.x=1'", "no instance 'nobody'")
+
+
+def test_extraction_is_confined_by_path_not_by_prefix(tmp_path):
+    from cosim.errors import CosimError
+    from cosim.fmi.extract import safe_extract
+
+    dest = tmp_path / "dest"
+    archive = tmp_path / "a.fmu"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr(f"../{dest.name}X/f", "outside")  # shares dest's name as a prefix
+    with pytest.raises(CosimError, match="outside the extraction folder"):
+        safe_extract(archive, dest)
+    assert not (tmp_path / f"{dest.name}X").exists()
+
+
+def test_help_shows_only_real_defaults():
+    text = cosim_cli("run", "--help").stdout
+    assert "(default: None)" not in text and "(default: True)" not in text and "(default: False)" not in text
