@@ -24,7 +24,7 @@ import numpy as np
 from cosim.coupling import graph as _graph
 from cosim.coupling import energy as _energy
 from cosim.coupling import impedance as _imp
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.patterns import matches, near
 
 SIGNAL_TYPES = ("Real", "Integer", "Enumeration", "Boolean")  # what connections carry (String: parameters)
@@ -436,6 +436,6 @@ def _logged(orch, table: SignalTable) -> list[str]:
     known = every + [f"{i}.{n}" for i in orch.instances for n in orch.fmus[i].variables] + table.master
     for p in orch.log_patterns:  # against every variable: a run without a log reads only what it needs
         if not any(matches(s, p) for s in known):
-            raise CosimError(f"{orch.path}: log.signals: {p!r} matches no signal" + near(p, known))
+            raise CosimError(f"{orch.path}: log.signals: {shown(p)} matches no signal" + near(p, every + table.master))
     out = [s for s in every if orch.logged(s)]
     return out + table.master
