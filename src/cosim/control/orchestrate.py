@@ -75,9 +75,9 @@ def _solved(design, car, weights, path, law: str):
     """``design(car, weights)``, with a Riccati equation that has no finite solution (weights or masses
     too far apart for double precision) one line."""
     try:
-        with np.errstate(over="raise", divide="raise", invalid="raise"):
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # judged by the result instead
             return design(car, weights)
-    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, FloatingPointError):
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
         raise CosimError(f"{path}: no finite {law} gains for m_s {car.m_s:g} kg, m_u {car.m_u:g} kg, k_t "
                          f"{car.k_t:g} N/m with weights tyre {weights[0]:g}, working space {weights[1]:g} "
                          f"1/s^4: the Riccati equation cannot be solved in double precision") from None
