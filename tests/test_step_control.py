@@ -248,7 +248,11 @@ def test_review_metrics_of_a_variable_step_log_match_a_fixed_grid_log_of_the_sam
         near = min(modes["tol"], key=lambda q: abs(q["frequency_hz"] - m["frequency_hz"]))
         assert near["frequency_hz"] == pytest.approx(m["frequency_hz"], rel=0.005)
         assert near["damping_ratio"] == pytest.approx(m["damping_ratio"], rel=0.005)
-    sigma = {k: analysis.poles(d.time, d["body.top.z.v"])[0].real for k, d in logs.items()}
+    # the realisation's cost grows as N³: the fixed grid's reference taken at 1 ms (every 4th point; 2 s
+    # against 120 s for the whole 0.25 ms record, the same pole to 1e-6)
+    fixed, tol = logs["fixed"], logs["tol"]
+    sigma = {"fixed": analysis.poles(fixed.time[::4], fixed["body.top.z.v"][::4])[0].real,
+             "tol": analysis.poles(tol.time, tol["body.top.z.v"])[0].real}
     assert sigma["tol"] == pytest.approx(sigma["fixed"], rel=0.005)
 
 
