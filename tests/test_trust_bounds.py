@@ -170,6 +170,9 @@ def test_outputs_that_are_inputs_named_another_way(tmp_path, built_fmus):
     batch = tmp_path / "batch.json"
     batch.write_text(json.dumps(spec))
     before = batch.read_bytes()
+    one_line(cosim_cli("batch", batch, "-o", tmp_path), "not the batch.json and runs of a batch")
+    assert batch.read_bytes() == before
+    (tmp_path / "runs").mkdir()  # now it looks like a batch's folder: the input rule still refuses it
     one_line(cosim_cli("batch", batch, "-o", tmp_path), "batch file read", "another output folder")
     assert batch.read_bytes() == before
     one_line(cosim_cli("batch", batch, "-o", tmp_path / "t.csv"), "is a file", "output folder")
@@ -249,6 +252,7 @@ def test_a_study_never_writes_onto_a_file_it_reads(tmp_path, built_fmus):
     folder = tmp_path / "dirX"
     orch = _copy_orch(folder / "summary.csv")
     (folder / "batch.json").write_text("{}")  # a batch's folder, so only the input rule can refuse it
+    (folder / "runs").mkdir()
     batch = _study(tmp_path, "b.json", orch, grid={"strut.b": [1.0]})
     one_line(cosim_cli("batch", batch, "-o", folder), "summary.csv", "base orchestration")
     assert json.loads(orch.read_text())["instances"]
@@ -256,7 +260,7 @@ def test_a_study_never_writes_onto_a_file_it_reads(tmp_path, built_fmus):
     foreign.mkdir()
     (foreign / "summary.csv").write_text("mine")
     one_line(cosim_cli("batch", _study(tmp_path, "b2.json", base, grid={"strut.b": [1.0]}), "-o", foreign),
-             "holds files and no batch.json")
+             "not the batch.json and runs of a batch")
     assert (foreign / "summary.csv").read_text() == "mine"
 
 

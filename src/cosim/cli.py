@@ -72,6 +72,12 @@ def _cmd_track(args) -> int:
     if args.kind in ("fra", "german") and not args.min_wavelength < args.max_wavelength:
         raise CosimError(f"track {args.kind}: --min-wavelength {args.min_wavelength:g} must be below "
                          f"--max-wavelength {args.max_wavelength:g} m")
+    if args.duration is not None and args.kind not in ("iso8608", "fra", "german"):
+        raise CosimError(f"track {args.kind} --duration: only the random tracks (iso8608, fra, german) take a "
+                         f"duration; give --length")
+    if args.kind in ("step", "bump") and not 0.0 <= args.at <= args.length:
+        raise CosimError(f"track {args.kind} --at {args.at:g}: expected a position on the track, 0–{args.length:g} m "
+                         f"(--length)")
     if args.kind == "step" and args.ds is not None:
         raise CosimError("track step --ds: a step track holds its two heights exactly, it has no sample spacing")
     ds = {} if args.ds is None else {"ds": args.ds}
@@ -316,7 +322,10 @@ def _cmd_modes(args) -> int:
 def _cmd_identify(args) -> int:
     from cosim.review import identify
 
-    plot = args.plot or str(Path(args.log).with_suffix("")) + "_bode.png"
+    from cosim.files import free_name
+
+    # asked for, the plot is written there; by default beside the log, never over a file already there
+    plot = args.plot or free_name(Path(str(Path(args.log).with_suffix("")) + "_bode.png"))
     res = identify.identify(args.log, args.displacement, args.force, args.strut, fit=args.fit,
                             band=tuple(args.band) if args.band else None, segment=args.segment, plot=plot,
                             admittance=args.admittance)

@@ -133,6 +133,7 @@ def writing(out, inputs=(), what: str = "output", flag: str = "-o"):
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+        _remove(tmp)  # a link planted at the temporary name is removed, never followed
         yield tmp
         os.replace(tmp, out)
     except OSError as e:
@@ -141,6 +142,20 @@ def writing(out, inputs=(), what: str = "output", flag: str = "-o"):
     except BaseException:
         _remove(tmp)
         raise
+
+
+def open_own(path, mode: str = "w"):
+    """A file cosim keeps in its own folder (a study's progress or worker log) opened for writing
+    ("w") or appending ("a"), never through a symbolic link nor onto anything but a regular file."""
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise CosimError(f"{path}: is a symbolic link or not a regular file; cosim writes this file itself: "
+                         f"move it away and run again")
+    flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_APPEND if mode == "a" else os.O_TRUNC)
+    try:
+        return os.fdopen(os.open(path, flags, 0o644), mode)
+    except OSError as e:
+        raise CosimError(f"{path}: cannot write: {e.strerror or e}") from None
 
 
 def write_text(out, text: str, inputs=(), what: str = "output", flag: str = "-o") -> Path:

@@ -124,8 +124,11 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     path = log_file(path)
     names, meta, atts, report = _summary(path, attachments)
     epoch = epoch_ns(meta)  # log times are wall-clock: the epoch plus the simulated time
-    start = None if t_range is None or t_range[0] is None else epoch + int(round(t_range[0] * 1e9))
-    end = None if t_range is None or t_range[1] is None else epoch + int(round(t_range[1] * 1e9))
+    def ns(t: float) -> int:  # beyond any log's clock (1e10 s), a time is clamped: it selects all or nothing
+        return epoch + int(round(min(max(t, -1e10), 1e10) * 1e9))
+
+    start = None if t_range is None or t_range[0] is None else ns(t_range[0])
+    end = None if t_range is None or t_range[1] is None else ns(t_range[1])
     has_summary = report is None
     if names is None and report is not None and report.damaged:
         raise _damaged(path, report.damaged[0])
@@ -450,3 +453,19 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
     cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
     return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete,
                    log.status)
+
+
+def check_window(path, t_range) -> None:
+    """``t_range`` (start, end) [s], either None, as the --start/--end of a command reading ``path``:
+    start before end, and some logged point inside (one line naming the log's span otherwise)."""
+    from cosim.errors import CosimError
+
+    if t_range is None:
+        return
+    lo, hi = t_range
+    if lo is not None and hi is not None and not lo < hi:
+        raise CosimError(f"--end {hi:g} s is not after --start {lo:g} s")
+    t0, t1, count = time_span(path)
+    if count and ((lo is not None and lo > t1) or (hi is not None and hi < t0)):
+        raise CosimError(f"--start/--end {'start' if lo is None else f'{lo:g}'}–{'end' if hi is None else f'{hi:g}'} "
+                         f"s: {path} spans {t0:g}–{t1:g} s; no logged point lies there")

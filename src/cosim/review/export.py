@@ -7,6 +7,7 @@ import numpy as np
 from cosim.errors import CosimError
 from cosim.files import check_target, writing
 from cosim.logs import stream, units
+from cosim.logs.reader import check_window
 
 
 def _export_stream(path, signals, t_range):
@@ -21,6 +22,7 @@ def export_csv(path, csv_path, signals=None, t_range=None) -> int:
     the log batch by batch; returns the number of rows."""
     inputs = [(path, "the log being exported")]
     check_target(csv_path, inputs, "CSV", "--csv")
+    check_window(path, t_range)
     log = _export_stream(path, signals, t_range)
     n = 0
     with writing(csv_path, inputs, "CSV", "--csv") as tmp, open(tmp, "w") as f:
@@ -39,6 +41,7 @@ def export_parquet(path, parquet_path, signals=None, t_range=None) -> int:
 
     inputs = [(path, "the log being exported")]
     check_target(parquet_path, inputs, "Parquet file", "--parquet")
+    check_window(path, t_range)
     log = stream(path, signals=signals, t_range=t_range, attachments=True)
     if signals and not log.keep:
         raise CosimError(f"{path}: no signal matches {' '.join(signals)}")

@@ -86,6 +86,9 @@ def measured(path, displacement: str = "rig.x", force: str = "rig.load_cell", ba
         cx = np.linalg.lstsq(basis, x[late], rcond=None)[0]
         cf = np.linalg.lstsq(basis, F[late], rcond=None)[0]
         return np.array([f0]), np.array([(cf[0] + 1j * cf[1]) / (cx[0] + 1j * cx[1])]), (f0, f0), meta
+    if segment is not None and not 16 * np.median(np.diff(t)) <= segment <= t[-1] - t[0]:
+        raise CosimError(f"--segment {segment:g}: expected from 16 samples ({16 * np.median(np.diff(t)):g} s) to "
+                         f"the record's {t[-1] - t[0]:g} s")
     f, H, _ = analysis.frf_h1(t, x, F, segment)
     if band is None:
         prof = rig.get("profile", "chirp")

@@ -76,6 +76,9 @@ def parse(text: str) -> Spec:
         if not math.isfinite(x) or (kind == "positive" and x <= 0):
             raise CosimError(f"metric {shown(text)}: @{k}: expected a finite number"
                              f"{' > 0' if kind == 'positive' else ''}, got {shown(v)}")
+        lo, hi = RANGES.get(k, (-math.inf, math.inf))
+        if not lo <= x <= hi:
+            raise CosimError(f"metric {shown(text)}: @{k}: expected from {lo:g} to {hi:g}, got {shown(v)}")
         params[k] = x
     return Spec(text, name, signals, params)
 
@@ -85,6 +88,7 @@ _LOAD = {"axle_load": "positive", "speed": "positive"}
 PARAMS = {"n_mv": {"window": "positive"}, "sperling_wz": {"direction": ("vertical", "lateral")},
           "dynamic_tyre_load": {"static": "number"}, "settling_time": {"final": "number"},
           "h2_step": {"step": "positive"}, "sum_y": _LOAD, "sum_y_ratio": _LOAD}
+RANGES = {"window": (0.1, 3600.0)}  # [s] EN 12299's N_MV windows are 5 s
 
 
 DEFAULTS = [("j1", "body.top.z.a"), ("iso2631_wk", "body.top.z.a"), ("sperling_wz", "body.top.z.a"),

@@ -11,6 +11,7 @@ from cosim.review import analysis, metrics
 from cosim.errors import CosimError
 from cosim.files import check_target, writing
 from cosim.logs import read, units
+from cosim.logs.reader import check_window
 from cosim.patterns import matches
 
 KINDS = ("time", "psd", "frf")
@@ -37,6 +38,7 @@ def load_runs(paths, patterns=None, t_range=None):
     stems = [Path(p).stem for p in paths]
     for p, stem in zip(paths, stems):
         label = stem if stems.count(stem) == 1 else f"{Path(p).parent.name}/{stem}"
+        check_window(p, t_range)
         d = read(p, signals=patterns, t_range=t_range, attachments=True)
         runs.append((label, d, units(d.metadata, d.attachments)))
     return runs

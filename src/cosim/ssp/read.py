@@ -38,14 +38,23 @@ def _parse(z: zipfile.ZipFile, member: str, where: str):
         raise CosimError(f"{where}: {member}: malformed XML: {e}") from None
 
 
+def _boolean(text: str) -> bool:
+    word = text.strip().lower()
+    if word not in ("true", "false", "1", "0"):
+        raise ValueError(word)
+    return word in ("true", "1")
+
+
 def _value(p, where: str):
     for vtype, conv in (("Real", float), ("Integer", int), ("Enumeration", str), ("String", str),
-                        ("Boolean", lambda s: s.strip().lower() in ("true", "1"))):
+                        ("Boolean", _boolean)):
         e = p.find(f"ssv:{vtype}", NS)
         if e is not None:
             try:
+                if e.get("value") is None:
+                    raise ValueError
                 return conv(e.get("value"))
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, AttributeError):
                 raise CosimError(f"{where}: parameter {shown(p.get('name'))}: expected a {vtype} value, "
                                  f"got {shown(e.get('value'))}") from None
     raise CosimError(f"{where}: parameter {shown(p.get('name'))}: no Real, Integer, Boolean or String value")
@@ -100,6 +109,9 @@ def to_raw(path) -> tuple[dict, Path]:
         instances = {}
         for c in system.findall("ssd:Elements/ssd:Component", NS):
             cname = c.get("name")
+            if not cname or cname in instances:
+                raise CosimError(f"{ssd}: Component {shown(cname)}: " + ("a second component of this name; give each "
+                                 "its own" if cname else "expected a name"))
             ctype = c.get("type", "application/x-fmu-sharedlibrary")
             if ctype != "application/x-fmu-sharedlibrary":
                 raise CosimError(f"{ssd}: Component {cname!r}: type {ctype!r}; expected an FMU "

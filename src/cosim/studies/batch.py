@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import CosimError, RunInterrupted, shown
-from cosim.files import write_text
+from cosim.files import writing, write_text
 from cosim import schema
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -517,7 +517,7 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
     """Run every unfinished run of ``batch``; write the summary; return the rows."""
     out = Path(out_dir) if out_dir else Path("out") / batch.path.stem
     study_runs.check_output_folder(out, study_runs.study_inputs(batch.path, [batch.base], batch.spec, "batch"), OWNED,
-                                   "batch.json", "batch")
+                                   ("batch.json", "runs"), "batch")
     out.mkdir(parents=True, exist_ok=True)
     lock = _folder_lock(out)
     try:
@@ -528,6 +528,7 @@ def run(batch: BatchSpec, out_dir=None, workers: int = 2, scheduler=None, retrie
 
 def _run_locked(batch: BatchSpec, out: Path, workers: int, scheduler, retries: int, progress: bool) -> BatchResult:
     write_text(out / "batch.json", json.dumps(batch.spec, indent=2))
+    (out / "runs").mkdir(exist_ok=True)  # with batch.json, what makes the folder a batch's (check_output_folder)
     mk = batch.metrics_key
     payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
     if batch.critical_speed:
@@ -598,13 +599,11 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
     import pyarrow.parquet as pq
 
     cols, recs = table(result.rows, value_keys, metric_names, result.out_dir, result.reference)
-    tmp = result.out_dir / ".summary.csv.tmp"
-    with open(tmp, "w", newline="") as f:
+    with writing(result.out_dir / "summary.csv", what="summary") as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
         w.writeheader()
         for rec in recs:
             w.writerow({k: ("" if v is None else v) for k, v in rec.items()})
-    tmp.replace(result.out_dir / "summary.csv")
     arrays = {}
     for c in cols:
         vals = [rec[c] for rec in recs]
@@ -612,9 +611,8 @@ def write_summary(result: BatchResult, value_keys: list[str], metric_names: list
             arrays[c] = pa.array(vals)
         except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types across cases: keep them as text
             arrays[c] = pa.array([None if v is None else str(v) for v in vals])
-    tmp = result.out_dir / ".summary.parquet.tmp"
-    pq.write_table(pa.table(arrays), tmp)
-    tmp.replace(result.out_dir / "summary.parquet")
+    with writing(result.out_dir / "summary.parquet", what="summary") as tmp:
+        pq.write_table(pa.table(arrays), tmp)
 
 
 def format_summary(result: BatchResult, value_keys: list[str], metric_names: list[str], limit: int = 40) -> str:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from cosim import schema
 from cosim.errors import CosimError
+from cosim.files import writing
 
 PAPER_KEYS = ("first", "best", "at", "change_pct")
 
@@ -110,12 +111,10 @@ def format_table(spec: dict, table: list[BestRow]) -> str:
 
 
 def write_csv(path: Path, spec: dict, table: list[BestRow]) -> None:
-    tmp = path.with_name("." + path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
+    with writing(path, what="best-value table") as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["case", "first_at", "first", "best_at", "best", "change_pct",
                     *(f"paper_{k}" for k in PAPER_KEYS)])
         for r in table:
             w.writerow([r.case, r.first_at, r.first, r.best_at, r.best, r.change_pct,
                         *(r.paper.get(k, "") for k in PAPER_KEYS)])
-    tmp.replace(path)

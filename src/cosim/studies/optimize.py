@@ -53,7 +53,7 @@ import numpy as np
 from cosim import orchestration as _orch
 from cosim import schema
 from cosim.errors import CosimError
-from cosim.files import check_target, write_text
+from cosim.files import check_target, open_own, write_text
 from cosim.studies import batch as _batch
 from cosim.studies import derived as _derived
 from cosim.studies import metrics as _metrics
@@ -363,10 +363,12 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
     out = Path(out_dir) if out_dir else Path("out") / study.path.stem
     inputs = study_runs.study_inputs(study.path, [study.base], study.spec, "optimisation")
     owned = ("progress.jsonl", "runs", "workers") + (() if output else ("best.json",))
-    study_runs.check_output_folder(out, inputs, owned, None, "optimisation")
+    study_runs.check_output_folder(out, inputs, owned, ("progress.jsonl", "runs"), "optimisation")
     if output:  # refused now, not after every evaluation has run
         check_target(output, inputs, "orchestration", "--output")
     out.mkdir(parents=True, exist_ok=True)
+    log = open_own(out / "progress.jsonl", "w")  # first: with runs/, what makes the folder an optimisation's
+    (out / "runs").mkdir(exist_ok=True)
     runner = _batch.make_runner(workers, scheduler, log_dir=out / "workers")
     ev = Evaluator(study, runner, out, progress)
     t0 = time.perf_counter()
@@ -381,7 +383,6 @@ def run(study: Study, out_dir=None, workers: int = 2, scheduler=None, progress: 
         raise CosimError(f"{study.path}: the default design's {study.objective['name']} is not a number "
                          f"(a critical-speed search that failed numerically?); see {out / 'runs'}")
     default_flat = ev.flat(ev.default_objective, default_rows)
-    log = open(out / "progress.jsonl", "w")
 
     def note(text, record):
         print(text, file=sys.stderr, flush=True)

@@ -29,6 +29,7 @@ import time
 import traceback
 from pathlib import Path
 
+from cosim.files import open_own
 from cosim.studies.worker import RESULT, die_with_parent, row_of, write_json_durably
 
 WORKER = [sys.executable, "-m", "cosim.studies.worker"]
@@ -75,7 +76,8 @@ class ForkedWorker:
         # above 0-2 even when this process runs with a standard stream closed, so that the
         # child's dup2 onto 0, 1 and 2 never overwrites one of them
         r_in, w_in, r_out, w_out = (_above_stdio(fd) for fd in (*os.pipe(), *os.pipe()))
-        err = _above_stdio(os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644))
+        err = _above_stdio(os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND |
+                                   (os.O_NOFOLLOW if err_path else 0), 0o644))
         for f in (sys.stdout, sys.stderr):
             f.flush()
         pid = os.fork()
@@ -168,7 +170,7 @@ class LocalRunner:
 
     def _start(self, slot: int) -> subprocess.Popen:
         path = self._err_path(slot)
-        err = open(path, "a") if path else subprocess.DEVNULL
+        err = open_own(path, "a") if path else subprocess.DEVNULL
         proc = subprocess.Popen(WORKER, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, text=True,
                                 bufsize=1, preexec_fn=die_with_parent)
         if err is not subprocess.DEVNULL:

@@ -232,16 +232,17 @@ def study_inputs(path, bases: list, spec: dict, what: str = "study") -> list[tup
     return out
 
 
-def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marker: str | None, what: str) -> None:
+def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marks: tuple[str, ...], what: str) -> None:
     """``out`` as a study's output folder: not a file; if it exists and holds anything, it must be this
-    kind of study's folder (it has ``marker``); and none of ``inputs`` may be a file the study writes
-    there (``owned``: its names, folders included)."""
+    kind of study's folder (it has every one of ``marks``: what the study writes first); and none of
+    ``inputs`` may be a file the study writes there (``owned``: its names, folders included)."""
     if out.exists() and not out.is_dir():
         raise CosimError(f"-o {out}: is a file; expected the {what}'s output folder (made if missing)")
-    if marker and out.is_dir() and not (out / marker).exists() and \
+    if out.is_dir() and not all((out / m).exists() for m in marks) and \
             any(not f.name.startswith(".") for f in out.iterdir()):
-        raise CosimError(f"-o {out}: holds files and no {marker}, so it is not a {what}'s folder; cosim would "
-                         f"write {', '.join(owned)} into it; give a new or empty folder")
+        raise CosimError(f"-o {out}: holds files but not the {' and '.join(marks)} of a {what}, so it is not a "
+                         f"{what}'s folder; cosim would write {', '.join(owned)} into it; give a new or empty "
+                         f"folder")
     for p, name in inputs:
         for own in owned:
             target = out / own

@@ -41,7 +41,8 @@ def write_json_durably(path: Path, data: dict) -> None:
     """Write ``data`` so that ``path`` holds either the old or the whole new content."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as f:
+    tmp.unlink(missing_ok=True)  # a link planted at the temporary name is removed, never followed
+    with open(tmp, "x") as f:
         json.dump(data, f, indent=1, default=str)
         f.flush()
         os.fsync(f.fileno())
@@ -115,7 +116,9 @@ def execute(payload: dict, attempt: int = 1) -> dict:
             path = road.write(run_dir / "track.csv", f"ISO 8608 road for batch run {payload['run']}", gen)
             raw["track"] = dict(raw["track"], file=str(Path(path).resolve()))
         orch_path = run_dir / "orchestration.json"
-        orch_path.write_text(json.dumps(raw, indent=2))
+        from cosim.files import write_text
+
+        write_text(orch_path, json.dumps(raw, indent=2))
         if payload.get("critical_speed"):
             metrics = critical_speed_metrics(orch_path, payload["sets"], payload["critical_speed"], run_dir)
         else:

@@ -61,6 +61,9 @@ def samples(length: float, ds: float, what: str = "track") -> int:
         raise CosimError(f"{what}: {n:.3g} points ({length:g} m every {ds:g} m) is more than the "
                          f"{MAX_SAMPLES:.0e} a generated track may have; give a shorter length or duration, "
                          f"or a larger spacing")
+    if n < 2:
+        raise CosimError(f"{what}: {length:g} m every {ds:g} m is fewer than two spacings; give a longer length "
+                         f"or a smaller spacing")
     return int(round(n))
 
 
