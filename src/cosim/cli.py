@@ -175,6 +175,9 @@ def _cmd_synthesize(args) -> int:
     from cosim import synthesis as syn
 
     what = "Z_e(s)" if args.electrical else "Y(s)"
+    if args.output and not args.into:
+        raise CosimError("synthesize -o: the output is the orchestration --into ORCH gets the network in; give "
+                         "--into, or leave out -o to print the network")
     if (args.function is None) == (args.from_log is None):
         raise CosimError("synthesize: give a function 'N / D' or --from-log RIG.mcap (one of them)")
     if args.from_log:
@@ -365,6 +368,8 @@ def _cmd_recover(args) -> int:
 def _cmd_flagship(args) -> int:
     from cosim.review import flagship
 
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise CosimError(f"--out {args.out}: is a file; expected the folder the flagship's logs go to")
     print(flagship.flagship(Path(args.out), Path(args.orchestrations)))
     return 0
 

@@ -132,6 +132,9 @@ def stream(path, signals=None, t_range: tuple[float, float] | None = None, attac
     has_summary = report is None
     if names is None and report is not None and report.damaged:
         raise _damaged(path, report.damaged[0])
+    if names is None and report is not None and (report.truncated_at is not None or not report.footer):
+        raise CosimError(f"{path}: no {TOPIC} channel before the file ends: {report.ending(path.name)} (a log cut "
+                         f"short before its first chunk?); 'cosim recover {path} -o FIXED.mcap' keeps what it can")
     if names is None:
         raise CosimError(f"{path}: not a cosim log (no {TOPIC} channel)")
     status = LogStatus.of(meta, has_summary, None if has_summary else report.ending(path.name))

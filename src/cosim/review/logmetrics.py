@@ -185,7 +185,16 @@ def table(logs, specs_text=None, units: list[dict] | None = None) -> list[dict]:
     for spec in specs:
         base = None
         for k, lg in enumerate(logs):
-            r = evaluate(spec, lg, units[k] if units else None)
+            try:
+                r = evaluate(spec, lg, units[k] if units else None)
+            except CosimError as e:
+                if specs_text:  # asked for: an error; a default that does not apply to this log: said, left out
+                    raise
+                import warnings
+
+                warnings.warn(f"default metric left out: {e}", stacklevel=2)
+                rows = [x for x in rows if x["metric"] != spec.name or x["signals"] != ",".join(spec.signals)]
+                break
             base = r["value"] if k == 0 else base
             r["run"] = k
             r["change_pct"] = 100.0 * (r["value"] - base) / base if base else float("nan")

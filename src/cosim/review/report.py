@@ -12,7 +12,8 @@ from cosim.files import write_text
 from cosim.review import logmetrics, plot
 from cosim.logs import stream
 from cosim.review.tables import compare
-from cosim.patterns import matches
+from cosim.errors import CosimError, shown as shown_text
+from cosim.patterns import matches, near
 
 # signals plotted when present (quarter car, one-wheel train); others with --signals
 DEFAULT_PLOTS = ["body.top.z.a", "body.top.z.x", "strut.deflection", "strut.force", "tyre.load"]
@@ -68,6 +69,9 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
     common = [n for n in heads[0] if all(n in h for h in heads[1:])]
     shown = ([n for p in signals for n in common if matches(n, p)] if signals
              else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
+    missing = [p for p in signals or () if not any(matches(n, p) for n in common)]
+    if missing:
+        raise CosimError(f"--signals {shown_text(missing[0])} matches no signal of every log" + near(missing[0], common))
     shown = list(dict.fromkeys(shown))
     runs = plot.load_runs(paths, shown + logmetrics.needed_signals(metric_specs))
     parts = [f"<h1>{html.escape(title or 'cosim report: ' + ', '.join(r[0] for r in runs))}</h1>"]

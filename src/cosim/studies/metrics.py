@@ -23,7 +23,7 @@ import json
 import numpy as np
 
 from cosim.review import analysis
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim import schema
 
 KEYS = {"name", "fn", "signal", "window", "args"}
@@ -61,6 +61,13 @@ def check(spec, where: str) -> dict:
         raise CosimError(f"{where}.window: the start {win[0]:g} s must come before the end {win[1]:g} s")
     if not isinstance(spec.get("args", {}), dict):
         raise CosimError(f"{where}.args: expected an object of keyword arguments")
+    params = inspect.signature(getattr(analysis, spec["fn"])).parameters
+    takes = [n for n, q in params.items() if q.kind in (q.POSITIONAL_OR_KEYWORD, q.KEYWORD_ONLY)]
+    if not any(q.kind == q.VAR_KEYWORD for q in params.values()):
+        for k in spec.get("args", {}):
+            if k not in takes:
+                raise CosimError(f"{where}.args: {spec['fn']} takes no argument {shown(k)}; it takes "
+                                 f"{', '.join(takes)}")
     return spec
 
 
