@@ -392,3 +392,125 @@ def test_extraction_is_confined_by_path_not_by_prefix(tmp_path):
 def test_help_shows_only_real_defaults():
     text = cosim_cli("run", "--help").stdout
     assert "(default: None)" not in text and "(default: True)" not in text and "(default: False)" not in text
+
+
+# -- a third audit's cases (300 tried; these failed) ----------------------------------------------
+
+def test_a_studys_own_files_are_never_written_through_a_link(tmp_path, built_fmus):
+    """A planted progress.jsonl or .summary.csv.tmp link made the study write outside its folder."""
+    base = _copy_orch(tmp_path / "qps.json")
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    opt = _study(tmp_path, "op.json", base, parameters={"strut.b": [0, 20]},
+                 objective={"name": "rms", "fn": "rms", "signal": "body.top.z.a"},
+                 optimizer={"maxiter": 1, "popsize": 1})
+    out = tmp_path / "o"
+    (out / "runs").mkdir(parents=True)
+    (out / "progress.jsonl").symlink_to(victim)
+    one_line(cosim_cli("optimize", opt, "-o", out, "-j", "1"), "progress.jsonl", "symbolic link")
+    from cosim.files import write_text
+
+    target = tmp_path / "summary.csv"  # every file a study writes whole goes through files.writing
+    (tmp_path / f".summary.csv.{os.getpid()}.tmp").symlink_to(victim)  # its temporary name, planted
+    write_text(target, "a,b\n")
+    assert victim.read_text() == "keep" and target.read_text() == "a,b\n" and not target.is_symlink()
+
+
+def test_a_folder_of_other_files_is_not_an_optimisations(tmp_path, built_fmus):
+    base = _copy_orch(tmp_path / "qps.json")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "best.json").write_text("my design")
+    (mine / "progress.jsonl").write_text("my notes")
+    opt = _study(tmp_path, "op.json", base, parameters={"strut.b": [0, 20]},
+                 objective={"name": "rms", "fn": "rms", "signal": "body.top.z.a"},
+                 optimizer={"maxiter": 1, "popsize": 1})
+    one_line(cosim_cli("optimize", opt, "-o", mine, "-j", "1"), "not the progress.jsonl and runs")
+    assert (mine / "best.json").read_text() == "my design"
+    for bad, expected in (({"mutation": 5}, "optimizer.mutation"), ({"init": "bogus"}, "optimizer.init"),
+                          ({"recombination": -1}, "optimizer.recombination")):
+        spec = json.loads(opt.read_text())
+        spec["optimizer"].update(bad)
+        opt.write_text(json.dumps(spec))
+        one_line(cosim_cli("optimize", opt, "-o", tmp_path / "o2", "-j", "1"), expected)
+        spec["optimizer"] = {"maxiter": 1, "popsize": 1}
+        opt.write_text(json.dumps(spec))
+
+
+def test_identify_never_replaces_a_file_by_default(tmp_path, built_fmus):
+    """identify without --plot wrote LOG_bode.png over whatever was there."""
+    rig = tmp_path / "rig.mcap"
+    r = cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "--stop-time", "2", "-o", rig, "-q")
+    assert r.returncode == 0, r.stderr
+    mine = tmp_path / "rig_bode.png"
+    mine.write_text("my picture")
+    r = cosim_cli("identify", rig)
+    assert r.returncode == 0, r.stderr
+    assert mine.read_text() == "my picture" and (tmp_path / "rig_bode-2.png").stat().st_size > 1000
+    assert "rig_bode-2.png" in r.stdout
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["track", "fra", "--length", "0.01"], "fewer than two spacings"),  # an FFT traceback
+    (["track", "sine", "--wavelength", "1e300"], "fewer than two spacings"),  # a 1-row track
+    (["track", "step", "--at", "1e308"], "--at"),  # a flat track
+    (["track", "sine", "--speed", "20", "--duration", "100"], "--duration"),  # ignored
+    (["synthesize", "1 2 / 1 1", "-o", "syn.json"], "--into"),  # -o ignored
+])
+def test_generator_and_synthesis_arguments(tmp_path, args, expected):
+    if "-o" not in args:
+        args = [*args, "-o", str(tmp_path / "t.csv")]
+    one_line(cosim_cli(*args), expected)
+
+
+def test_review_windows_and_segments(tmp_path, log):
+    for cmd in (("plot", log, "--signals", "body.top.z.a", "-o", tmp_path / "p.png", "--start", "1e308"),
+                ("export", log, "--csv", tmp_path / "e.csv", "--start", "5"),
+                ("plot", log, "--signals", "body.top.z.a", "-o", tmp_path / "p.png", "--start", "0.2",
+                 "--end", "0.1")):
+        one_line(cosim_cli(*cmd), "--")  # an OverflowError, an empty CSV and an empty plot
+    assert not (tmp_path / "p.png").exists() and not (tmp_path / "e.csv").exists()
+    one_line(cosim_cli("metrics", log, "--metrics", "n_mv:body.top.z.a,-,-@window=1e308"), "@window")
+    one_line(cosim_cli("report", log, "--signals", "nosuch", "-o", tmp_path / "r.html"), "--signals 'nosuch'")
+
+
+def test_a_report_leaves_out_a_default_metric_that_does_not_apply(tmp_path, built_fmus):
+    coarse = tmp_path / "coarse.mcap"
+    assert cosim_cli("run", QUARTER, "--step-size", "0.01", "--stop-time", "1", "-o", coarse, "-q").returncode == 0
+    r = cosim_cli("report", coarse, "-o", tmp_path / "r.html")
+    assert r.returncode == 0 and "default metric left out" in r.stderr and "Nyquist" in r.stderr, r.stderr
+    assert "J1" in (tmp_path / "r.html").read_text() or "j1" in (tmp_path / "r.html").read_text()
+
+
+def test_a_log_cut_before_its_first_chunk_points_to_recover(tmp_path, log):
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(log.read_bytes()[:4000])
+    one_line(cosim_cli("review", cut), "before the file ends", "cosim recover")
+
+
+def test_a_batch_metrics_arguments_are_checked_at_load(tmp_path, built_fmus):
+    batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]},
+                   metrics=[{"name": "r", "fn": "rms", "signal": "body.top.z.a", "args": {"bogus": 1}}])
+    one_line(cosim_cli("batch", batch, "--dry-run"), "metrics[0].args", "'bogus'")
+
+
+def test_ssp_booleans_and_component_names(tmp_path, built_fmus):
+    ssp = tmp_path / "q.ssp"
+    assert cosim_cli("export-ssp", _orch(tmp_path), "-o", ssp).returncode == 0
+    with zipfile.ZipFile(ssp) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+        members = {i.filename: z.read(i) for i in z.infolist()}
+
+    def variant(name, text):
+        path = tmp_path / name
+        with zipfile.ZipFile(path, "w") as z:
+            for m, body in members.items():
+                z.writestr(m, text.encode() if m == "SystemStructure.ssd" else body)
+        return path
+
+    import re
+
+    first = re.search(r'<ssd:Component [^>]*name="([^"]+)"', ssd).group(1)
+    block = re.search(r'<ssd:Component [^>]*name="%s".*?</ssd:Component>' % first, ssd, re.S).group(0)
+    twice = ssd.replace(block, block + block.replace(f'name="{first}"', f'name="{first}"', 1), 1)
+    one_line(cosim_cli("run", variant("twice.ssp", twice)), f"Component '{first}'", "second component")
