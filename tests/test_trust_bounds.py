@@ -514,3 +514,68 @@ def test_ssp_booleans_and_component_names(tmp_path, built_fmus):
     block = re.search(r'<ssd:Component [^>]*name="%s".*?</ssd:Component>' % first, ssd, re.S).group(0)
     twice = ssd.replace(block, block + block.replace(f'name="{first}"', f'name="{first}"', 1), 1)
     one_line(cosim_cli("run", variant("twice.ssp", twice)), f"Component '{first}'", "second component")
+
+
+# -- a fourth audit, of destroyed files, archive escapes and unbounded reads only ------------------
+
+def test_an_fmu_names_its_library_by_a_c_identifier_not_a_path(tmp_path, built_fmus):
+    """modelIdentifier="/elsewhere/CosimMass" made fmpy load a shared library outside the FMU."""
+    src = built_fmus["mass"]
+    evil = tmp_path / "evil.fmu"
+    with zipfile.ZipFile(src) as z, zipfile.ZipFile(evil, "w") as out:
+        ident = None
+        for item in z.infolist():
+            body = z.read(item)
+            if item.filename == "modelDescription.xml":
+                import re
+
+                ident = re.search(rb'modelIdentifier="([^"]+)"', body).group(1)
+                elsewhere = str(tmp_path).encode() + b"/" + ident
+                body = body.replace(b'modelIdentifier="' + ident, b'modelIdentifier="' + elsewhere)
+            out.writestr(item, body)
+    raw = json.loads(QUARTER.read_text())
+    raw["track"]["file"] = str(ORCH / raw["track"]["file"])
+    raw["instances"]["body"]["fmu"] = str(evil)
+    orch = tmp_path / "o.json"
+    orch.write_text(json.dumps(raw))
+    one_line(cosim_cli("run", orch, "-o", tmp_path / "x.mcap"), "modelIdentifier", "not a C identifier")
+
+
+def test_a_data_file_an_fmu_reads_is_checked_and_stays_inside_an_ssp(tmp_path, built_fmus):
+    """rig.file=/dev/zero spun for ever; an SSP's rig.file read a file outside the archive; a relative
+    rig.file was taken from the current folder, not the orchestration's."""
+    rig = ORCH / "rig_ballscrew_strut.json"
+    one_line(cosim_cli("run", rig, "--set", "rig.profile=file", "--set", "rig.file=/dev/zero", "-o",
+                       tmp_path / "x.mcap"), "rig.file", "not a regular file")
+    orch = tmp_path / "rig.json"
+    orch.write_text(rig.read_text())
+    (tmp_path / "prof.csv").write_text("0,0\n0.5,0.001\n1,0\n")
+    ssp = tmp_path / "rig.ssp"
+    r = cosim_cli("export-ssp", orch, "--set", "rig.profile=file", "--set", "rig.file=prof.csv", "-o", ssp)
+    assert r.returncode == 0, r.stderr  # prof.csv next to the orchestration, wherever the command runs
+    with zipfile.ZipFile(ssp) as z:
+        members = {i.filename: z.read(i) for i in z.infolist()}
+    assert "resources/data/rig_prof.csv" in members
+    r = cosim_cli("run", ssp, "--stop-time", "0.05", "-o", tmp_path / "in.mcap", "-q")
+    assert r.returncode == 0, r.stderr
+    evil = tmp_path / "evil.ssp"
+    with zipfile.ZipFile(evil, "w") as z:
+        for m, body in members.items():
+            z.writestr(m, body.replace(b"resources/data/rig_prof.csv", str(tmp_path / "prof.csv").encode()))
+    one_line(cosim_cli("run", evil, "-o", tmp_path / "e.mcap"), "rig.file", "not a file in the archive")
+
+
+def test_a_planted_lock_link_and_a_flagship_folder_of_other_files(tmp_path, built_fmus):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("PRECIOUS")
+    out = tmp_path / "bout"
+    out.mkdir()
+    (out / ".batch.lock").symlink_to(precious)
+    batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]})
+    one_line(cosim_cli("batch", batch, "-o", out), ".batch.lock", "symbolic link")
+    assert precious.read_text() == "PRECIOUS"  # was truncated to the batch's pid
+    fout = tmp_path / "fout"
+    fout.mkdir()
+    (fout / "quarter_car_passive.mcap").write_text("mine")
+    one_line(cosim_cli("flagship", "--out", fout, "--orchestrations", ORCH), "not a cosim log")
+    assert (fout / "quarter_car_passive.mcap").read_text() == "mine"

@@ -266,6 +266,21 @@ def _resolve_fmus(orch: Orchestration) -> None:
 _PY_TYPES = {"Real": (int, float), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
 
 
+def _data_file(orch: Orchestration, value: str, prefix: str) -> Path:
+    """A file an FMU parameter names, relative to the orchestration's folder: a regular file of at most
+    MAX_TEXT bytes (the FMU reads it whole), named by its absolute path for the FMU."""
+    from cosim.files import MAX_TEXT
+
+    p = Path(value)
+    p = p if p.is_absolute() else orch.path.parent / p
+    if not p.is_file():
+        raise CosimError(f"{prefix}: {shown(value)} is not a regular file" + (f" ({p})" if p != Path(value) else ""))
+    if p.stat().st_size > MAX_TEXT:
+        raise CosimError(f"{prefix}: {p} is {p.stat().st_size / 2**20:.0f} MiB, more than the "
+                         f"{MAX_TEXT / 2**20:.0f} MiB a data file may have")
+    return p.resolve()
+
+
 def _check_parameters(orch: Orchestration, sets) -> None:
     """Every parameter value against its variable; one set by ``sets`` is named as that option."""
     for inst, spec in orch.instances.items():
@@ -305,6 +320,8 @@ def _check_parameter(orch: Orchestration, inst: str, pname: str, value, prefix: 
     if not ok:
         raise CosimError(f"{prefix}: expected a {var.type} value, got {shown(value)}")
     _check_value(prefix, f"{inst}.{pname}", var, value)
+    if pname == "file" and var.type == "String" and value:  # a file the FMU reads (the rig's profile)
+        spec["parameters"][pname] = str(_data_file(orch, value, prefix))
     if pname == "network" and spec.get("fmu") == "strut":  # the built-in strut: its expression, read here
         from cosim.fmu_sources.cosim_kernel import network as net
 

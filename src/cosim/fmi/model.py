@@ -11,6 +11,7 @@ row-major), all sharing the array's value reference.
 """
 from __future__ import annotations
 
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,7 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 
 
 FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
@@ -199,6 +200,9 @@ def _starts(path: Path, name: str, start, kind: str, n: int) -> list:
 def _check_binary(path: Path, members: list[str], version: str, identifier: str) -> None:
     """The FMU must carry a shared library for this machine (cosim does not compile source FMUs)."""
     folder = fmpy.platform if version == "2.0" else fmpy.platform_tuple
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", identifier or ""):  # a C name (FMI 2.0 §2.2.1): never a path
+        raise CosimError(f"{path}: modelIdentifier {shown(identifier)} is not a C identifier; the FMU's library "
+                         f"must be binaries/{folder}/IDENTIFIER{fmpy.sharedLibraryExtension} inside it")
     library = f"binaries/{folder}/{identifier}{fmpy.sharedLibraryExtension}"
     if library in members:
         return

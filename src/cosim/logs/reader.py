@@ -264,7 +264,8 @@ def _scan_records(path: Path, attachments: bool):
 def _damaged(path: Path, offset: int):
     from cosim.errors import CosimError
 
-    return CosimError(f"{path}: the chunk at byte {offset} is damaged (its data do not match its declared size and CRC); "
+    return CosimError(f"{path}: the chunk at byte {offset} is damaged (its data do not match its declared size "
+                      f"and CRC); "
                       f"'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
 
 

@@ -25,13 +25,31 @@ FLAGSHIP = [
 ALGORITHM = {"auto": "auto (Gauss-Seidel, impedance coupling)"}
 
 
+def _own_log(path: Path) -> None:
+    """``path`` is free, or a cosim log a new flagship run may replace (one line otherwise)."""
+    from cosim.errors import CosimError
+    from cosim.logs import stream
+
+    if not path.exists() and not path.is_symlink():
+        return
+    try:
+        if path.is_symlink() or not path.is_file():
+            raise CosimError("not a regular file")
+        stream(path)
+    except CosimError:
+        raise CosimError(f"{path}: exists and is not a cosim log; the flagship writes its log there: move it "
+                         f"away or give another --out") from None
+
+
 def flagship(out: Path, folder: Path) -> str:
     """Run the quarter-car orchestrations of the 001 and 004 papers and tabulate ride and road holding."""
     from cosim.run import simulate
 
     rows, rms_of, grids = [], {}, set()
-    for label, name, sets, _ in FLAGSHIP:
-        stem = name + ("_" + "_".join(x.split("=")[1] for x in sets) if sets else "")
+    stems = [name + ("_" + "_".join(x.split("=")[1] for x in sets) if sets else "") for _, name, sets, _ in FLAGSHIP]
+    for stem in stems:  # a log is replaced only by a new one of the same run: never a file of another kind
+        _own_log(out / f"{stem}.mcap")
+    for (label, name, sets, _), stem in zip(FLAGSHIP, stems):
         res = simulate(folder / f"{name}.json", output=out / f"{stem}.mcap", sets=sets)
         o = res.orchestration
         grids.add((o.stop_time - o.start_time, o.step_size, o.algorithm, o.extrapolation))

@@ -71,7 +71,8 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
              else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
     missing = [p for p in signals or () if not any(matches(n, p) for n in common)]
     if missing:
-        raise CosimError(f"--signals {shown_text(missing[0])} matches no signal of every log" + near(missing[0], common))
+        raise CosimError(f"--signals {shown_text(missing[0])} matches no signal of every log"
+                         + near(missing[0], common))
     shown = list(dict.fromkeys(shown))
     runs = plot.load_runs(paths, shown + logmetrics.needed_signals(metric_specs))
     parts = [f"<h1>{html.escape(title or 'cosim report: ' + ', '.join(r[0] for r in runs))}</h1>"]

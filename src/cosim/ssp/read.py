@@ -136,7 +136,10 @@ def to_raw(path) -> tuple[dict, Path]:
                 if inst not in instances or not var:
                     raise CosimError(f"{at}: parameter {shown(full)} names no component; components "
                                      f"are {', '.join(instances)}")
-                instances[inst]["parameters"][var] = _value(p, at)
+                value = _value(p, at)
+                if var == "file" and isinstance(value, str) and value:  # a file an FMU reads: inside the archive
+                    value = str(_inside(dest, value, f"{at}: parameter {shown(full)}", "file"))
+                instances[inst]["parameters"][var] = value
 
         for b in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             bind(b, f"System {system.get('name')!r}")

@@ -61,6 +61,7 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
         i, v = target.split(".", 1)
         used[i][v] = "input"
     params: list[tuple[str, str, object]] = []  # (instance.parameter, type, value)
+    data_files = {}  # member -> file an FMU parameter names (the rig's profile): carried inside the archive
     for inst in orch.instances:
         info = orch.fmus[inst]
         for pname, value in orch.scalar_parameters(inst).items():
@@ -70,6 +71,10 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
             if var.type == "Integer" and not -2 ** 31 <= value < 2 ** 31:
                 raise CosimError(f"{orch.path}: instances.{inst}.parameters.{pname}: {value} does not fit SSP 1.0's "
                                  f"32-bit Integer; this system cannot be exported with it")
+            if pname == "file" and var.type == "String" and value:
+                member = f"resources/data/{inst}_{Path(value).name}"
+                data_files[member] = Path(value)
+                value = member
             params.append((f"{inst}.{pname}", var.type, value))
             if var.causality == "parameter":
                 used[inst].setdefault(pname, "parameter")
@@ -142,6 +147,8 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
             z.writestr(PARAMETERS, _ssv(name, params))
         for member, data in files.items():
             z.writestr(member, data)
+        for member, path in data_files.items():
+            z.write(path, member)
     return output
 
 

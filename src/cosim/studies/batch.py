@@ -445,7 +445,14 @@ def _folder_lock(out: Path):
     per output folder (a second is refused, naming the first's process)."""
     import fcntl
 
-    f = open(out / ".batch.lock", "a+")
+    lock = out / ".batch.lock"
+    if lock.is_symlink() or (lock.exists() and not lock.is_file()):
+        raise CosimError(f"{lock}: is a symbolic link or not a regular file; cosim keeps the batch's lock "
+                         f"there: move it away and run again")
+    try:
+        f = os.fdopen(os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644), "r+")
+    except OSError as e:
+        raise CosimError(f"{lock}: cannot lock the batch folder: {e.strerror or e}") from None
     try:
         fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
