@@ -32,6 +32,8 @@ import numpy as np
 from cosim_kernel.integrators import rk4_second_order
 from cosim_kernel.slave import PortSlave
 
+MAX_FREQUENCIES = 1000  # of a multisine (each costs a sine per step)
+
 
 class CosimRig(PortSlave):
     author = "cosim"
@@ -78,6 +80,9 @@ class CosimRig(PortSlave):
         if p["profile"] not in ("sine", "chirp", "multisine", "step", "file"):
             raise ValueError(f"profile must be sine, chirp, multisine, step or file, got {p['profile']!r}")
         rng = np.random.default_rng(int(p["seed"]))
+        if p["profile"] == "multisine" and len(str(p["frequencies"]).split()) > MAX_FREQUENCIES:
+            raise ValueError(f"frequencies: {len(str(p['frequencies']).split())} given; a multisine takes at most "
+                             f"{MAX_FREQUENCIES}")
         self.freqs = np.array([float(f) for f in str(p["frequencies"]).split()]) if p["profile"] == "multisine" \
             else np.zeros(0)
         self.phases = rng.uniform(0, 2 * np.pi, len(self.freqs))

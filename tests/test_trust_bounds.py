@@ -579,3 +579,57 @@ def test_a_planted_lock_link_and_a_flagship_folder_of_other_files(tmp_path, buil
     (fout / "quarter_car_passive.mcap").write_text("mine")
     one_line(cosim_cli("flagship", "--out", fout, "--orchestrations", ORCH), "not a cosim log")
     assert (fout / "quarter_car_passive.mcap").read_text() == "mine"
+
+
+# -- a fifth audit: second names (hard links), worker-log FIFOs, sizes inside FMU parameters ----------
+
+def test_a_file_cosim_writes_itself_may_not_have_a_second_name(tmp_path, built_fmus):
+    """A hard link at .batch.lock, progress.jsonl or NAME.mcap.partial had a user's file truncated or
+    overwritten (symlinks were refused, second names were not)."""
+    thesis = tmp_path / "thesis.txt"
+    thesis.write_text("USER THESIS DATA")
+    base = _copy_orch(tmp_path / "qps.json")
+    bout = tmp_path / "bout"
+    bout.mkdir()
+    os.link(thesis, bout / ".batch.lock")
+    batch = _study(tmp_path, "b.json", base, grid={"strut.b": [1.0]})
+    one_line(cosim_cli("batch", batch, "-o", bout, "-j", "1"), ".batch.lock", "not a regular file of its own")
+    oout = tmp_path / "oout"
+    (oout / "runs").mkdir(parents=True)
+    os.link(thesis, oout / "progress.jsonl")
+    opt = _study(tmp_path, "op.json", base, parameters={"strut.b": [0, 20]},
+                 objective={"name": "rms", "fn": "rms", "signal": "body.top.z.a"},
+                 optimizer={"maxiter": 1, "popsize": 1})
+    one_line(cosim_cli("optimize", opt, "-o", oout, "-j", "1"), "progress.jsonl", "hard link")
+    notes = tmp_path / "notes.txt"
+    notes.write_text("")
+    os.link(notes, tmp_path / "t.mcap.partial")
+    one_line(cosim_cli("run", QUARTER, "--stop-time", "0.01", "-o", tmp_path / "t.mcap"), "hard link")
+    assert thesis.read_text() == "USER THESIS DATA" and notes.read_text() == ""
+
+
+def test_a_batch_folder_with_a_fifo_for_a_worker_log(tmp_path, built_fmus):
+    """A FIFO at workers/worker-0.log hung the batch (the forked worker opened it without a check)."""
+    batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]})
+    out = tmp_path / "out"
+    assert cosim_cli("batch", batch, "-o", out, "-j", "1", "--no-progress").returncode == 0
+    spec = json.loads(batch.read_text())
+    spec["grid"] = {"strut.b": [1.0, 2.0]}
+    batch.write_text(json.dumps(spec))
+    log = next((out / "workers").glob("*.log"))
+    log.unlink()
+    os.mkfifo(log)
+    r = cosim_cli("batch", batch, "-o", out, "-j", "1", "--no-progress")
+    assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_sizes_inside_fmu_parameters_are_bounded(tmp_path, built_fmus):
+    """A 40 000-coefficient circuit asked for 12.8 GB per matrix; 3 million multisine frequencies made each
+    step 0.7 s."""
+    ones = " ".join(["1"] * 40)
+    one_line(cosim_cli("run", ORCH / "rig_mechatronic_2hz.json", "--stop-time", "0.001", "--set",
+                       f"strut.circuit1=tf: 1 / {ones}", "-o", tmp_path / "m.mcap"), "at most degree 20")
+    many = " ".join(["1"] * 2000)
+    one_line(cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "--stop-time", "0.001", "--set",
+                       "rig.profile=multisine", "--set", f"rig.frequencies={many}", "-o", tmp_path / "r.mcap"),
+             "at most 1000")

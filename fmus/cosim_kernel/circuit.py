@@ -129,7 +129,7 @@ def from_netlist(expr: str, values: dict, Ra: float, La: float) -> Circuit:
     names = net.elements(tree)
     missing = [n for n in names if n not in values]
     if missing:
-        raise CircuitError(f"circuit {expr!r}: no value for {', '.join(missing)}")
+        raise CircuitError(f"circuit {net._q(expr)}: no value for {', '.join(missing)}")
     counter = iter(range(4, 10_000))
     branches = [("__Ra", 1, 2), ("__La", 2, 3)]
     _place(tree, 3, 0, branches, counter)
@@ -243,6 +243,9 @@ def _reduce(E, A, B, i_s, branches, vals, idx, nn, inductors) -> Circuit:
     return Circuit(Ar, Br.reshape(-1, 1)[:, 0], i_row[:-1], float(i_row[-1]), quantities, P, S)
 
 
+MAX_ORDER = 20  # of a circuit given as a transfer function (its realisation's states)
+
+
 def from_transfer_function(num, den, Ra: float, La: float) -> Circuit:
     """The machine loop R_a + s·L_a + N(s)/D(s): states (i, Z_e's realisation)."""
     if not La > 0.0:
@@ -253,6 +256,9 @@ def from_transfer_function(num, den, Ra: float, La: float) -> Circuit:
         raise CircuitError("Z_e denominator is zero")
     if num.size > den.size:
         raise CircuitError("Z_e = N/D must be proper (degree of N at most that of D)")
+    if den.size - 1 > MAX_ORDER:
+        raise CircuitError(f"Z_e of degree {den.size - 1}: a circuit's transfer function has at most degree "
+                           f"{MAX_ORDER}")
     num, den = num / den[0], den / den[0]
     n = den.size - 1
     Dz = float(num[0]) if num.size == den.size else 0.0
@@ -346,23 +352,23 @@ def parse(text: str, Ra: float, La: float) -> Circuit:
     if t.lower().startswith("tf:"):
         body = t[3:]
         if "/" not in body:
-            raise CircuitError(f"circuit {text!r}: expected 'tf: n... / d...'")
+            raise CircuitError(f"circuit {net._q(text)}: expected 'tf: n... / d...'")
         num, den = body.split("/", 1)
         try:
             return from_transfer_function([float(x) for x in num.split()], [float(x) for x in den.split()], Ra, La)
         except ValueError as e:
-            raise CircuitError(f"circuit {text!r}: {e}") from None
+            raise CircuitError(f"circuit {net._q(text)}: {e}") from None
     expr, _, vals = t.partition(";")
     values = {}
     for item in filter(None, (v.strip() for v in vals.split(","))):
         name, eq, value = item.partition("=")
         if not eq:
-            raise CircuitError(f"circuit {text!r}: expected NAME=VALUE, got {item!r}")
+            raise CircuitError(f"circuit {net._q(text)}: expected NAME=VALUE, got {item!r}")
         try:
             values[name.strip()] = float(value)
         except ValueError:
-            raise CircuitError(f"circuit {text!r}: {name.strip()} = {value.strip()!r} is not a number") from None
+            raise CircuitError(f"circuit {net._q(text)}: {name.strip()} = {value.strip()!r} is not a number") from None
     try:
         return from_netlist(expr, values, Ra, La)
     except net.NetworkError as e:
-        raise CircuitError(f"circuit {text!r}: {e}") from None
+        raise CircuitError(f"circuit {net._q(text)}: {e}") from None

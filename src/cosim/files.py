@@ -151,6 +151,9 @@ def open_own(path, mode: str = "w"):
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise CosimError(f"{path}: is a symbolic link or not a regular file; cosim writes this file itself: "
                          f"move it away and run again")
+    if path.exists() and path.stat().st_nlink > 1:
+        raise CosimError(f"{path}: has another name (a hard link); cosim writes this file itself: move it away "
+                         f"and run again")
     flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_APPEND if mode == "a" else os.O_TRUNC)
     try:
         return os.fdopen(os.open(path, flags, 0o644), mode)

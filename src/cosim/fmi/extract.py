@@ -108,8 +108,9 @@ def extracted(archive) -> Path:
 def _make(archive: Path, base: Path, dest: Path) -> None:
     base.mkdir(parents=True, exist_ok=True)
     _prune(base)
-    tmp = base / f".{dest.name}.{os.getpid()}.tmp"
-    shutil.rmtree(tmp, ignore_errors=True)
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=base))  # a new folder, never a link
     try:
         safe_extract(archive, tmp)
         (tmp / DONE).write_text(str(archive) + "\n")

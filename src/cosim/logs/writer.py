@@ -109,6 +109,10 @@ def open_partial(path: Path):
         fd = os.open(part, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
     except OSError as e:
         raise CosimError(f"{path}: cannot write the log: {e.strerror}") from None
+    if os.fstat(fd).st_nlink > 1:  # a second name: the log would be written into someone's file
+        os.close(fd)
+        raise CosimError(f"{part}: has another name (a hard link); cosim writes the log's partial file itself "
+                         f"there: move it away and run again")
     if not lock(fd):
         os.close(fd)
         raise CosimError(f"{path}: another run is writing this log ({part} is locked); choose another "

@@ -446,8 +446,8 @@ def _folder_lock(out: Path):
     import fcntl
 
     lock = out / ".batch.lock"
-    if lock.is_symlink() or (lock.exists() and not lock.is_file()):
-        raise CosimError(f"{lock}: is a symbolic link or not a regular file; cosim keeps the batch's lock "
+    if lock.is_symlink() or (lock.exists() and (not lock.is_file() or lock.stat().st_nlink > 1)):
+        raise CosimError(f"{lock}: is a link or not a regular file of its own; cosim keeps the batch's lock "
                          f"there: move it away and run again")
     try:
         f = os.fdopen(os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644), "r+")

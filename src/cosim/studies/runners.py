@@ -76,8 +76,11 @@ class ForkedWorker:
         # above 0-2 even when this process runs with a standard stream closed, so that the
         # child's dup2 onto 0, 1 and 2 never overwrites one of them
         r_in, w_in, r_out, w_out = (_above_stdio(fd) for fd in (*os.pipe(), *os.pipe()))
-        err = _above_stdio(os.open(err_path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND |
-                                   (os.O_NOFOLLOW if err_path else 0), 0o644))
+        if err_path:  # the worker's log: a regular file of cosim's own (never a link, FIFO or second name)
+            with open_own(err_path, "a") as f:
+                err = _above_stdio(os.dup(f.fileno()))
+        else:
+            err = _above_stdio(os.open(os.devnull, os.O_WRONLY))
         for f in (sys.stdout, sys.stderr):
             f.flush()
         pid = os.fork()

@@ -239,7 +239,7 @@ def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marks: tuple[
     if out.exists() and not out.is_dir():
         raise CosimError(f"-o {out}: is a file; expected the {what}'s output folder (made if missing)")
     if out.is_dir() and not all((out / m).exists() for m in marks) and \
-            any(not f.name.startswith(".") for f in out.iterdir()):
+            any(f.name != ".batch.lock" for f in out.iterdir()):
         raise CosimError(f"-o {out}: holds files but not the {' and '.join(marks)} of a {what}, so it is not a "
                          f"{what}'s folder; cosim would write {', '.join(owned)} into it; give a new or empty "
                          f"folder")
