@@ -633,3 +633,51 @@ def test_sizes_inside_fmu_parameters_are_bounded(tmp_path, built_fmus):
     one_line(cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "--stop-time", "0.001", "--set",
                        "rig.profile=multisine", "--set", f"rig.frequencies={many}", "-o", tmp_path / "r.mcap"),
              "at most 1000")
+
+
+# -- a sixth audit: run folders through links, results that are not files, data files as outputs --------
+
+def test_a_run_folder_that_is_a_link_and_a_result_that_is_not_a_file(tmp_path, built_fmus):
+    batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]})
+    out = tmp_path / "out"
+    assert cosim_cli("batch", batch, "-o", out, "-j", "1", "--no-progress").returncode == 0
+    key = next((out / "runs").iterdir())
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "orchestration.json").write_text("mine")
+    import shutil
+
+    shutil.rmtree(key)
+    key.symlink_to(mine)  # the run's files went into the user's folder
+    one_line(cosim_cli("batch", batch, "-o", out, "-j", "1"), "is a link or not a folder")
+    assert (mine / "orchestration.json").read_text() == "mine"
+    key.unlink()
+    key.mkdir()
+    os.mkfifo(key / "result.json")  # was read for ever; a link to /dev/zero until memory ran out
+    r = cosim_cli("batch", batch, "-o", out, "-j", "1", "--no-progress")
+    assert r.returncode == 0 and "0 already finished" in r.stdout, r.stdout + r.stderr
+    spec = json.loads(batch.read_text())
+    spec["set"]["track.file"] = "/dev/zero"
+    batch.write_text(json.dumps(spec))
+    one_line(cosim_cli("batch", batch, "--dry-run"), "/dev/zero", "not a regular file")
+
+
+def test_a_data_file_is_an_input_and_the_default_log_replaces_only_a_log(tmp_path, built_fmus):
+    orch = tmp_path / "rig.json"
+    orch.write_text((ORCH / "rig_ballscrew_strut.json").read_text())
+    prof = tmp_path / "prof.csv"
+    prof.write_text("0,0\n0.5,0.001\n1,0\n")
+    sets = ("--set", "rig.profile=file", "--set", "rig.file=prof.csv")
+    one_line(cosim_cli("run", orch, *sets, "--stop-time", "0.01", "-o", prof), "data file of rig")
+    one_line(cosim_cli("export-ssp", orch, *sets, "-o", prof), "data file of rig")
+    assert prof.read_text() == "0,0\n0.5,0.001\n1,0\n"
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "rig.mcap").write_text("precious notes")
+    one_line(cosim_cli("run", orch, "--stop-time", "0.01", cwd=tmp_path), "not a cosim log", "-o")
+    assert (tmp_path / "out" / "rig.mcap").read_text() == "precious notes"
+
+
+def test_the_track_table_of_a_fixed_grid_is_bounded(tmp_path, built_fmus):
+    """9.9e7 steps of the four-axle car (under the step limit) asked for 31.6 GiB of track inputs."""
+    one_line(cosim_cli("run", ORCH / "four_axle_S1.json", "--step-size", "1.5e-6", "-o", tmp_path / "x.mcap"),
+             "track's 43 inputs", "GiB")

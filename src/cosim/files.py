@@ -200,6 +200,10 @@ def named_by_orchestration(path, raw: dict) -> list[tuple[Path, str]]:
         ref = spec.get("fmu") if isinstance(spec, dict) else None
         if isinstance(ref, str) and ref.endswith(".fmu"):
             out.append((near(ref), f"the FMU of {name}"))
+        data = spec.get("parameters", {}).get("file") if isinstance(spec, dict) and \
+            isinstance(spec.get("parameters"), dict) else None
+        if isinstance(data, str) and data:  # a file the FMU reads (the rig's profile)
+            out.append((near(data), f"the data file of {name}"))
     track = raw.get("track") if isinstance(raw, dict) else None
     if isinstance(track, dict) and isinstance(track.get("file"), str):
         out.append((near(track["file"]), "the orchestration's track file"))

@@ -171,6 +171,14 @@ class _StopOnSignals:
 def log_target(orch: _orch.Orchestration, output) -> Path:
     """The log file of the run, checked not to be one of its inputs or a folder."""
     out = Path(output) if output else Path("out") / f"{orch.path.stem}.mcap"
+    if not output and out.is_file():  # not asked for: only a cosim log there is replaced
+        from cosim.logs import stream
+
+        try:
+            stream(out)
+        except CosimError:
+            raise CosimError(f"{out}: the default log of this run exists and is not a cosim log; move it away or "
+                             f"give -o") from None
     if out.is_dir():
         raise _options.OptionError(_options.OUTPUT, str(out), "is a folder; expected the name of an MCAP log file")
     inputs = {orch.path: "the orchestration"}
@@ -178,6 +186,10 @@ def log_target(orch: _orch.Orchestration, output) -> Path:
     tfile = _orch.track_file(orch) if orch.track else None
     if tfile is not None:
         inputs[Path(tfile)] = "the track file"
+    for name, spec in orch.instances.items():  # files the FMUs read (the rig's profile)
+        value = spec.get("parameters", {}).get("file")
+        if isinstance(value, str) and value:
+            inputs[Path(value)] = f"the data file of {name}"
     if out.exists() and not out.is_file():
         raise _options.OptionError(_options.OUTPUT, str(out), "is not a regular file (a device, pipe or socket); "
                                                               "the log must go to a regular file")

@@ -8,6 +8,7 @@ import numpy as np
 
 from cosim.errors import CosimError
 
+MAX_TRACK_TABLE = 4 << 30  # [bytes] the track inputs sampled on a fixed grid
 MAX_STEPS = 100_000_000  # communication steps of a fixed-step run (about 2 hours at 60 µs a step)
 
 
@@ -72,6 +73,11 @@ def fixed(orch, track=None, theta=None, track_pos=None) -> TimeGrid:
                              f"{t0 + n_full * h:g} or {t0 + (n_full + 1) * h:g} s")
     grid = TimeGrid(t0, t1, h, n_full, h_last, external=track)
     if track_pos is not None and len(track_pos):
+        size = 2 * (n_full + 2) * len(track.inputs) * 8 * 2  # track_at and track_step, and one temporary each
+        if size > MAX_TRACK_TABLE:
+            raise CosimError(f"{orch.path}: step_size: the track's {len(track.inputs)} inputs over {n_full:.3g} steps "
+                             f"of {h:g} s need {size / 2**30:.3g} GiB, more than the {MAX_TRACK_TABLE / 2**30:g} GiB "
+                             f"a run may take for them; give a larger step or a shorter run")
         points = t0 + h * np.arange(n_full + 1)
         if h_last:
             points = np.append(points, t1)

@@ -28,6 +28,8 @@ def export(orchestration, output, sets=(), stop_time=None, step_size=None, algor
                              f"one output, e.g. one port per element on the body)")
     inputs = [(orch.path, "the orchestration being exported")]
     inputs += [(info.path, f"the FMU of {inst}") for inst, info in orch.fmus.items()]
+    inputs += [(Path(s["parameters"]["file"]), f"the data file of {inst}") for inst, s in orch.instances.items()
+               if isinstance(s.get("parameters", {}).get("file"), str) and s["parameters"]["file"]]
     output = check_target(output, inputs, "SSP archive")
     name = orch.path.stem
 

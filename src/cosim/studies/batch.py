@@ -393,6 +393,7 @@ def make_runner(workers: int = 2, scheduler=None, retries: int = 1, log_dir=None
     return LocalRunner(workers, retries=retries, log_dir=log_dir)
 
 
+MAX_RESULT = 16 << 20  # [bytes] a run's result.json (a few kB)
 ROW_KEYS = {"run", "index", "case", "values", "seed", "status", "error", "metrics", "metrics_key", "wall_time_s",
             "attempts", "log"}  # what cosim.studies.worker.row_of writes
 
@@ -400,8 +401,8 @@ ROW_KEYS = {"run", "index", "case", "values", "seed", "status", "error", "metric
 def finished_row(run_dir: Path, metrics_key: str, specs: list[dict]) -> dict | None:
     """The stored row of a finished run (metrics recomputed from its log if the list changed), or None."""
     p = run_dir / RESULT
-    if not p.exists():
-        return None
+    if not p.is_file() or p.is_symlink() or p.stat().st_size > MAX_RESULT:
+        return None  # not a result a run wrote (a FIFO, a link, a huge file): the run is done again
     try:
         row = json.loads(p.read_text())
     except (json.JSONDecodeError, OSError):
@@ -537,7 +538,8 @@ def _run_locked(batch: BatchSpec, out: Path, workers: int, scheduler, retries: i
     write_text(out / "batch.json", json.dumps(batch.spec, indent=2))
     (out / "runs").mkdir(exist_ok=True)  # with batch.json, what makes the folder a batch's (check_output_folder)
     mk = batch.metrics_key
-    payloads = [r.payload((out / "runs" / r.key).resolve(), batch.metrics, mk, batch.log_signals) for r in batch.runs]
+    payloads = [r.payload(study_runs.run_folder(out, r.key), batch.metrics, mk, batch.log_signals)
+                for r in batch.runs]
     if batch.critical_speed:
         for p, r in zip(payloads, batch.runs):  # a run's settings are part of its metrics key: changed, it reruns
             p["critical_speed"] = r.extra["critical_speed"]

@@ -256,7 +256,7 @@ class Evaluator:
             for cname, cvalues, _ in st.conditions:
                 runs.append(study_runs.make_run(len(runs), cname or desc, self.values(d, cvalues, default), st.seed, st.base_raw, st.track, None,
                                           str(st.path)))
-        payloads = [r.payload((self.out / "runs" / r.key).resolve(), self.specs, self.mkey, self.log_signals)
+        payloads = [r.payload(study_runs.run_folder(self.out, r.key), self.specs, self.mkey, self.log_signals)
                     for r in runs]
         for pl in payloads:
             if st.critical_speed:

@@ -153,7 +153,10 @@ def set_string(key: str, value) -> str:
 def _file_hash(path: Path) -> str:
     path = Path(path)
     if path not in _file_hashes:
-        _file_hashes[path] = "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()
+        if not path.is_file():
+            raise CosimError(f"{path}: is not a regular file; a study hashes the files its runs read")
+        with open(path, "rb") as f:
+            _file_hashes[path] = "sha256:" + hashlib.file_digest(f, "sha256").hexdigest()
     return _file_hashes[path]
 
 
@@ -250,3 +253,14 @@ def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marks: tuple[
             if inside or same_file(target, Path(p)):
                 raise CosimError(f"-o {out}: the {what} writes {target}, which is {name} ({p}); give another "
                                  f"output folder")
+
+
+def run_folder(out: Path, key: str) -> Path:
+    """``out/runs/KEY``, the folder a study's run writes in: neither it nor ``runs`` may be a link (its
+    files would land wherever the link points)."""
+    runs = out / "runs"
+    for p in (runs, runs / key):
+        if p.is_symlink() or (p.exists() and not p.is_dir()):
+            raise CosimError(f"{p}: is a link or not a folder; cosim writes the study's runs there: move it "
+                             f"away and run again")
+    return runs.resolve() / key
