@@ -572,7 +572,7 @@ def test_a_planted_lock_link_and_a_flagship_folder_of_other_files(tmp_path, buil
     out.mkdir()
     (out / ".batch.lock").symlink_to(precious)
     batch = _study(tmp_path, "b.json", _copy_orch(tmp_path / "qps.json"), grid={"strut.b": [1.0]})
-    one_line(cosim_cli("batch", batch, "-o", out), ".batch.lock", "symbolic link")
+    one_line(cosim_cli("batch", batch, "-o", out), ".batch.lock", "is a link")
     assert precious.read_text() == "PRECIOUS"  # was truncated to the batch's pid
     fout = tmp_path / "fout"
     fout.mkdir()
