@@ -57,3 +57,12 @@ def pytest_unconfigure(config):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_exit["status"])
+
+
+@pytest.fixture(scope="session")
+def log(tmp_path_factory, built_fmus):
+    """A complete 0.3 s log of the passive quarter car (the trust tests read it, never change it)."""
+    path = tmp_path_factory.mktemp("log") / "L.mcap"
+    r = cosim_cli("run", ORCH / "quarter_car_passive.json", "--stop-time", "0.3", "-o", path, "-q")
+    assert r.returncode == 0, r.stderr
+    return path

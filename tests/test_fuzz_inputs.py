@@ -76,6 +76,27 @@ def _load_or_refuse(path, seen: dict, **kw):
         seen["loaded"] += 1
 
 
+def _tally(seen: dict, load):
+    """``load()``'s result, counted as loaded; or None, counted as refused, when it raised a one-line
+    CosimError (any other exception fails the example)."""
+    try:
+        result = load()
+    except CosimError as e:
+        assert "\n" not in str(e).strip(), str(e)
+        seen["refused"] += 1
+        return None
+    seen["loaded"] += 1
+    return result
+
+
+def _loaded_ssp(p):
+    from cosim.ssp import read as ssp_read
+
+    orch = ssp_read.load(p)
+    track_source(orch)
+    return orch
+
+
 def _both(seen: dict) -> None:
     """The test saw many inputs, and both outcomes (so it is neither all-broken nor all-valid)."""
     assert seen["refused"] + seen["loaded"] >= 1000 and seen["refused"] > 50 and seen["loaded"] > 5, seen
@@ -157,13 +178,7 @@ def test_mutated_track_files_read_or_are_refused_in_one_line(tmp_path_factory):
     @given(text=track_texts())
     def check(text):
         p.write_bytes(text)
-        try:
-            read_track(p)
-        except CosimError as e:
-            assert "\n" not in str(e).strip(), str(e)
-            seen["refused"] += 1
-        else:
-            seen["loaded"] += 1
+        _tally(seen, lambda: read_track(p))
 
     check()
     _both(seen)
@@ -240,7 +255,6 @@ def _members(path) -> dict:
 
 
 def test_mutated_ssp_archives_load_or_are_refused_and_stay_inside(built_fmus, tmp_path, extract_cache):
-    from cosim.ssp import read as ssp_read
     from cosim.ssp import write as ssp_write
 
     ssp = ssp_write.export(ORCH / "quarter_car_passive.json", tmp_path / "q.ssp")
@@ -251,14 +265,8 @@ def test_mutated_ssp_archives_load_or_are_refused_and_stay_inside(built_fmus, tm
     def check(data):
         p = tmp_path / "m.ssp"
         _zip(p, dict(members, **{"SystemStructure.ssd": _mutate_xml(members["SystemStructure.ssd"], data)}), data)
-        try:
-            orch = ssp_read.load(p)
-            track_source(orch)
-        except CosimError as e:
-            assert "\n" not in str(e).strip(), str(e)
-            seen["refused"] += 1
-        else:
-            seen["loaded"] += 1
+        orch = _tally(seen, lambda: _loaded_ssp(p))
+        if orch is not None:
             for info in orch.fmus.values():  # everything it runs is inside the extracted archive
                 assert extract_cache.resolve() in info.path.resolve().parents, info.path
             if orch.track:
@@ -305,13 +313,7 @@ def test_mutated_batch_files_load_or_are_refused_in_one_line(built_fmus, tmp_pat
     def check(name, data):
         p = tmp_path / "b.json"
         p.write_text(json.dumps(_mutate(raws[name], data)))
-        try:
-            batch.load(p)
-        except CosimError as e:
-            assert "\n" not in str(e).strip(), str(e)
-            seen["refused"] += 1
-        else:
-            seen["loaded"] += 1
+        _tally(seen, lambda: batch.load(p))
 
     check()
     _few_both(seen)

@@ -17,13 +17,6 @@ from test_trust_cli import one_line
 QUARTER = ORCH / "quarter_car_passive.json"
 
 
-@pytest.fixture(scope="module")
-def log(tmp_path_factory, built_fmus):
-    """A complete short log and its bytes."""
-    path = tmp_path_factory.mktemp("log") / "L.mcap"
-    r = cosim_cli("run", QUARTER, "--stop-time", "0.3", "-o", path, "-q")
-    assert r.returncode == 0, r.stderr
-    return path
 
 
 def _same(path, data: bytes):
