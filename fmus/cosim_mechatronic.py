@@ -47,7 +47,7 @@ import numpy as np
 from cosim_kernel import circuit as cc
 from cosim_kernel import impedance as imp
 from cosim_kernel import network as net
-from cosim_kernel.integrators import rk4_second_order
+from cosim_kernel.integrators import rk4_second_order, substeps
 from cosim_kernel.slave import PortSlave
 
 TERMINALS = ("top", "bottom")
@@ -347,7 +347,7 @@ class CosimMechatronic(PortSlave):
         p = self.p
         d1, v1 = self.delta(), self.rate()
         w = np.sqrt((p["k_s"] + 1e-9) / p["b_m"])
-        n = max(1, int(np.ceil(h / min(1e-4, 0.2 / w))))
+        n = substeps(h, min(1e-4, 0.2 / w), f"the screw of b_m {p['b_m']:g} kg and k_s {p['k_s']:g} N/m")
         dt = h / n
         c = self.circuits[self.active]
         for k in range(n):

@@ -29,7 +29,7 @@ force saturates (the load then moves the actuator).
 """
 import numpy as np
 
-from cosim_kernel.integrators import rk4_second_order
+from cosim_kernel.integrators import rk4_second_order, substeps
 from cosim_kernel.slave import PortSlave
 
 MAX_FREQUENCIES = 1000  # of a multisine (each costs a sine per step)
@@ -148,7 +148,7 @@ class CosimRig(PortSlave):
         # servo: RK4 sub-steps of at most 1/(50·bandwidth); the load is fed forward, so the motion
         # follows the servo law until the actuator force saturates
         p = self.p
-        n = max(1, int(np.ceil(step_size * p["bandwidth"] * 50)))
+        n = substeps(step_size, 1 / (50 * p["bandwidth"]), f"the servo of bandwidth {p['bandwidth']:g} Hz")
         dt = step_size / n
         F = self.u["moving.z.F"]
         K, C, B = (float(v) for v in self.arrays["moving"])

@@ -675,3 +675,18 @@ def test_the_track_table_of_a_fixed_grid_is_bounded(tmp_path, built_fmus):
     """9.9e7 steps of the four-axle car (under the step limit) asked for 31.6 GiB of track inputs."""
     one_line(cosim_cli("run", ORCH / "four_axle_S1.json", "--step-size", "1.5e-6", "-o", tmp_path / "x.mcap"),
              "track's 43 inputs", "GiB")
+
+
+# -- a seventh audit: sub-steps inside an FMU ------------------------------------------------------
+
+@pytest.mark.parametrize("orch, setting, expected", [
+    ("rig_ballscrew_strut.json", "rig.bandwidth=1e12", "the servo of bandwidth 1e+12 Hz"),
+    ("rig_mechatronic_nonlinear_2hz.json", "strut.b_m=1e-300", "the screw of b_m 1e-300 kg"),
+])
+def test_an_fmu_refuses_a_step_that_needs_unbounded_sub_steps(tmp_path, built_fmus, orch, setting, expected):
+    """A servo bandwidth of 1e12 Hz asked for 2.5e10 RK4 sub-steps per 0.5 ms step, a screw inertance of
+    1e-300 kg for 1e149: each run hung in its first step."""
+    r = cosim_cli("run", ORCH / orch, "--stop-time", "0.01", "--set", setting, "-o", tmp_path / "x.mcap")
+    assert r.returncode == 3, (r.returncode, r.stderr)
+    line, = r.stderr.strip().splitlines()
+    assert expected in line and "more than 100000" in line and "fmi2DoStep failed at t = 0 s" in line, line

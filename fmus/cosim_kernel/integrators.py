@@ -2,7 +2,21 @@
 linear second-order system (a body with the impedance of its attachments)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+MAX_SUBSTEPS = 100_000  # sub-steps in one communication step; beyond it a step would hang
+
+
+def substeps(h: float, dt_max: float, what: str) -> int:
+    """Sub-steps of at most ``dt_max`` [s] across a step of ``h`` [s]: at least one, refused
+    (ValueError naming ``what``) beyond MAX_SUBSTEPS."""
+    n = h / dt_max if dt_max > 0 else math.inf
+    if not n <= MAX_SUBSTEPS:
+        raise ValueError(f"{what} needs sub-steps of {dt_max:.3g} s: {n:.3g} of them in a step of "
+                         f"{h:g} s, more than {MAX_SUBSTEPS}: a smaller communication step or another value is needed")
+    return max(1, math.ceil(n))
 
 
 def rk4_second_order(acc, t: float, x: float, v: float, dt: float) -> tuple[float, float]:
