@@ -690,3 +690,41 @@ def test_an_fmu_refuses_a_step_that_needs_unbounded_sub_steps(tmp_path, built_fm
     assert r.returncode == 3, (r.returncode, r.stderr)
     line, = r.stderr.strip().splitlines()
     assert expected in line and "more than 100000" in line and "fmi2DoStep failed at t = 0 s" in line, line
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """An 8 MiB tmpfs at tmp_path/disk (needs the right to mount: skipped without it)."""
+    import subprocess
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    yield disk
+    subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+def test_a_log_never_fills_its_disk(small_disk, built_fmus):
+    """A run of 1e8 steps wrote until the disk was full (22 GB): a log that cannot fit even compressed is
+    refused before the run, and one that outgrows the disk stops with its reserve left free."""
+    one_line(cosim_cli("run", QUARTER, "--stop-time", "25", "--step-size", "1e-4", "-o", small_disk / "q.mcap"),
+             "2.5e+05 points of", "free beyond a reserve", "log.decimation")
+    assert not list(small_disk.iterdir())
+    filler = small_disk / "filler"
+    filler.write_bytes(b"\0" * (3 * 2**20 // 2))  # 1.5 MiB: room for the log at 4:1, not at its real ratio
+    line = one_line(cosim_cli("run", QUARTER, "--stop-time", "20", "--step-size", "5e-4", "-o", small_disk / "q.mcap"),
+                    "writing the log failed at t = ", "is left on its disk", "cosim recover")
+    st = os.statvfs(small_disk)
+    assert st.f_bavail * st.f_frsize >= 8 * 2**20 // 20 - 300 * 2**10, line  # the reserve, less one chunk
+    assert filler.stat().st_size == 3 * 2**20 // 2
+    partial = small_disk / "q.mcap.partial"
+    one_line(cosim_cli("recover", partial, "-o", small_disk / "r.mcap"), "-o ", "writing the recovered log failed",
+             "is untouched")
+    assert not (small_disk / "r.mcap").exists()
+    r = cosim_cli("recover", partial, "-o", small_disk.parent / "q.mcap")
+    assert r.returncode == 0, r.stderr
+    from mcap.reader import make_reader
+    with open(small_disk.parent / "q.mcap", "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count > 4096

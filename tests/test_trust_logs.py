@@ -203,7 +203,7 @@ def test_damaged_chunk_is_named_and_recover_keeps_the_others(tmp_path, built_fmu
 def test_disk_full_is_one_line_and_keeps_what_was_written(tmp_path, built_fmus):
     tiny = tmp_path / "tiny"
     tiny.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(tiny)],
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(tiny)],
                              capture_output=True).returncode == 0
     if not mounted:
         pytest.skip("no tmpfs mount here (needs root): the full disk is not simulated")
@@ -212,7 +212,8 @@ def test_disk_full_is_one_line_and_keeps_what_was_written(tmp_path, built_fmus):
         r = cosim_cli("run", ORCH / "quarter_car_passive.json", "-o", out)
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         line = r.stderr.strip().splitlines()[-1]
-        assert "no space left" in line.lower() and str(out) in line
+        # a log that could fit compressed 4:1 starts; the disk fills, or its last 5 % is left free
+        assert ("no space left" in line.lower() or "is left on its disk" in line) and str(out) in line, line
         assert not out.exists() and partial_path(out).stat().st_size > 0
     finally:
         subprocess.run(["umount", str(tiny)])

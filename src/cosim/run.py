@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import platform
 import time
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from cosim.files import same_file
 from cosim.fmi import open_instance
 from cosim.fmi.instance import FmuInstance
 from cosim.logs import McapLog
+from cosim.logs.writer import check_room
 from cosim.coupling.plan import Plan
 from cosim.coupling.sources import ExternalInputs, TimeSource
 from cosim.execution import Execution, LogObserver, ProgressObserver, RunStats, StopFlag, plan_of
@@ -106,6 +108,8 @@ def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunR
     out = log_target(orch, opts.output) if opts.log else None
     external = ExternalInputs(track_source(orch), TimeSource(orch.source_inputs))
     plan = plan_of(orch, external, opts.log)
+    if out is not None:
+        check_room(out, log_points(orch), len(plan.logged))
     instances: dict[str, FmuInstance] = {}
     logger = execution = None
     with _StopOnSignals() as stop:
@@ -166,6 +170,12 @@ class _StopOnSignals:
         for sig, handler in self.saved.items():
             signal.signal(sig, handler)
         return False
+
+
+def log_points(orch: _orch.Orchestration) -> float:
+    """The messages the run's log holds: exactly with fixed steps, at least with steps by tolerance."""
+    h = orch.step.max if orch.step is not None else orch.step_size
+    return math.ceil((orch.stop_time - orch.start_time) / h) / orch.decimation + 1
 
 
 def log_target(orch: _orch.Orchestration, output) -> Path:

@@ -81,9 +81,12 @@ def recover(src, out) -> Recovered:
         whole = report.truncated_at is None and not report.damaged and status is not None
         w.add_metadata("status", status if whole else _status(src, report, n, last, status))
         w.finish()
-    except BaseException:
+    except BaseException as e:
         f.close()
         out.unlink(missing_ok=True)
+        if isinstance(e, OSError):  # the disk filled, say: the source stays as it was
+            raise CosimError(f"-o {out}: writing the recovered log failed: {e.strerror or e}; {src} is "
+                             f"untouched") from None
         raise
     f.close()
     return Recovered(src, out, n, last, report)

@@ -19,6 +19,7 @@ run that was killed leaves the ``.partial`` file, which ``cosim recover`` makes 
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
@@ -32,6 +33,37 @@ from cosim.files import free_name
 
 TOPIC = "/cosim"
 CDR_HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
+RESERVE = 256 * 2**20  # [bytes] a log stops before its disk has less free (a small disk: 5 % of it)
+ROOM_CHECK = 4096  # messages between two looks at the free space
+BEST_RATIO = 4.0  # LZ4 shrinks a cosim log by at most about this (measured: 2.4 on the quarter car)
+RECORD = 4 + 31  # [bytes] per message beside its float64 values: CDR header, MCAP record and index
+
+
+def _reserve(st: os.statvfs_result) -> int:
+    return min(RESERVE, st.f_blocks * st.f_frsize // 20)
+
+
+def _mib(n: float) -> str:
+    return f"{n / 2**20:,.1f} MiB"
+
+
+def check_room(path, points: float, signals: int) -> None:
+    """Refuse a log of ``points`` messages of ``signals`` values that could not fit on its disk even
+    compressed as well as a cosim log ever is, before the run starts (one line)."""
+    folder = Path(os.path.abspath(path)).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return  # the log's own open says what is wrong with the folder
+    raw = points * (8 * (signals + 1) + RECORD)
+    free = st.f_bavail * st.f_frsize - _reserve(st)
+    if raw / BEST_RATIO > free:
+        raise CosimError(f"{path}: a log of {points:.3g} points of {signals} signals takes about {_mib(raw)} "
+                         f"(at least {_mib(raw / BEST_RATIO)} compressed) and its disk has {_mib(max(free, 0))} "
+                         f"free beyond a reserve of {_mib(_reserve(st))}; log fewer points (log.decimation), "
+                         f"fewer signals (log.signals), or write it to another disk")
 
 
 def _field(name: str, taken: set) -> str:
@@ -179,6 +211,15 @@ class McapLog:
             self.live.offer(ns, data)
         self.count += 1
         self.last_time = t
+        if self.count % ROOM_CHECK == 0:
+            self._check_room()
+
+    def _check_room(self) -> None:
+        """Stop (ENOSPC) before the log leaves less than the reserve free on its disk."""
+        st = os.fstatvfs(self._f.fileno())
+        if st.f_bavail * st.f_frsize < _reserve(st):
+            raise OSError(errno.ENOSPC, f"less than {_mib(_reserve(st))} is left on its disk (a log stops "
+                                        f"there rather than fill it)")
 
     def add_metadata(self, name: str, data: dict) -> None:
         self._w.add_metadata(name, _strings(data))
