@@ -54,6 +54,27 @@ def test_quarter_cars_of_001_by_tolerance_match_the_monolithic_model_in_a_third_
     assert h.max() / h.min() > 10  # small at the step, large once nothing moves fast
 
 
+def test_a_log_interval_gives_a_uniform_log_under_fixed_steps_and_by_tolerance(tmp_path, built_fmus):
+    """--log-interval 10 ms: fixed 1 ms steps log every 10th point (the same values); by tolerance the
+    steps land on every 10 ms point, and the uniform log's RMS is the monolithic model's within 0.5 %."""
+    _, sets, p = quarter_car(6.0)
+    q = ORCH / "quarter_car_passive.json"
+    every = read(simulate(q, output=tmp_path / "all.mcap", sets=sets).log_path)
+    tenth = read(simulate(q, output=tmp_path / "ten.mcap", sets=sets, log_interval=0.01).log_path)
+    np.testing.assert_array_equal(tenth.time, every.time[::10])
+    np.testing.assert_array_equal(tenth["body.top.z.a"], every["body.top.z.a"][::10])
+    res = simulate(q, output=tmp_path / "tol.mcap", sets=sets, tolerance=DEFAULT_TOLERANCE, log_interval=0.01)
+    log = read(res.log_path)
+    np.testing.assert_allclose(log.time, np.linspace(0.0, 5.0, 501), rtol=0, atol=1e-12)
+    assert res.stats.steps > 500 and log["master.h"][1:].max() <= 0.01 * (1 + 1e-9)
+    t_ref = np.linspace(0.0, 5.0, 200001)
+    acc_ref, _ = ref.parallel(*p, 0.1, t_ref)
+    acc_at = np.interp(log.time, t_ref, acc_ref)
+    assert abs(time_rms(log.time, log["body.top.z.a"]) / time_rms(log.time, acc_at) - 1.0) < 0.005
+    r = cosim_cli("run", q, "--log-interval", "0.0015", "-o", tmp_path / "x.mcap")
+    assert r.returncode == 2 and "log.interval: 0.0015 s is not a whole number of steps of 0.001 s" in r.stderr
+
+
 def test_changing_the_step_often_leaves_no_drift_between_the_strut_and_the_bodies(tmp_path, built_fmus):
     """Kyllingstad (arXiv 2512.13845): units integrating the same relative motion drift apart when h
     changes.  The series-inerter strut takes its terminals' x, v, a, so over hundreds of step changes its

@@ -474,7 +474,7 @@ def parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run an orchestration JSON (or an SSP archive) and log every signal to MCAP")
     r.add_argument("orchestration", help="orchestration JSON or .ssp file")
-    options.add_arguments(r, "output", "sets", "sources", "stop_time", "step_size", "tolerance", "max_step",
+    options.add_arguments(r, "output", "sets", "sources", "stop_time", "step_size", "tolerance", "max_step", "log_interval",
                           "algorithm", "extrapolation", "speed", "log", default_note={"output": "out/<name>.mcap",
                                                         "stop_time": "the orchestration's",
                                                         "step_size": "the orchestration's",

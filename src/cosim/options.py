@@ -127,6 +127,9 @@ TOLERANCE = Option("tolerance", "--tolerance", "number", "run by tolerance: the 
                    "a step object; --step-size is then the first step)", json="step.tolerance", minimum=0.0)
 MAX_STEP = Option("max_step", "--max-step", "number", "the largest step of a run by tolerance", unit="s",
                   json="step.max", minimum=0.0)
+LOG_INTERVAL = Option("log_interval", "--log-interval", "number", "log a point every this many seconds (fixed steps: "
+                      "a whole number of steps; by tolerance: the steps end on each)", unit="s",
+                      json="log.interval", minimum=0.0)
 ALGORITHM = Option("algorithm", "--algorithm", "text", "co-simulation algorithm: auto, jacobi, gauss-seidel, "
                    "implicit or a registered one", json="algorithm.name")
 EXTRAPOLATION = Option("extrapolation", "--extrapolation", "integer", "input extrapolation order",
@@ -139,8 +142,9 @@ EPOCH = Option("epoch", "--epoch", "number", "the log's time zero: ISO 8601 (202
 LIVE = Option("live", "--live", "switch", "serve the run to Foxglove over its WebSocket protocol while it is "
               "logged (decimated to 50 messages/s; the log keeps every step)")
 
-RUN = (SETS, SOURCES, STOP_TIME, STEP_SIZE, TOLERANCE, MAX_STEP, ALGORITHM, EXTRAPOLATION, SPEED, OUTPUT, LOG, EPOCH, LIVE)
-OVERRIDES = (SETS, STOP_TIME, STEP_SIZE, TOLERANCE, MAX_STEP, ALGORITHM, EXTRAPOLATION, SOURCES, SPEED)  # what load() changes
+RUN = (SETS, SOURCES, STOP_TIME, STEP_SIZE, TOLERANCE, MAX_STEP, LOG_INTERVAL, ALGORITHM, EXTRAPOLATION, SPEED, OUTPUT,
+       LOG, EPOCH, LIVE)
+OVERRIDES = (SETS, STOP_TIME, STEP_SIZE, TOLERANCE, MAX_STEP, LOG_INTERVAL, ALGORITHM, EXTRAPOLATION, SOURCES, SPEED)  # what load() changes
 BY_NAME = {o.name: o for o in RUN}
 BY_JSON = {o.json: o for o in RUN if o.json and "*" not in o.json}
 

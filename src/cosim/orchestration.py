@@ -57,6 +57,7 @@ class Orchestration:
     track: dict | None
     log_patterns: list[str]
     decimation: int
+    log_interval: float | None = None  # [s] log a point every this long (None: every decimation-th step)
     implicit: dict = field(default_factory=dict)  # tolerance, max_iterations, acceleration, min_step_size
     impedance: bool = False  # explicit masters: bodies integrate with their attachments' K, C, B
     energy_warning: float = DEFAULT_ENERGY_WARNING
@@ -128,7 +129,7 @@ def parse_value(text: str):
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
          algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = (),
          speed: float | None = None, raw: dict | None = None, tolerance: float | None = None,
-         max_step: float | None = None) -> Orchestration:
+         max_step: float | None = None, log_interval: float | None = None) -> Orchestration:
     """Read, override and validate an orchestration; resolve its FMUs and connections.
     ``raw``: the orchestration as a dict already read from ``path`` (e.g. an SSP archive's)."""
     path = Path(path)
@@ -139,6 +140,8 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
 
     _apply_overrides(raw, path, sets, sources, stop_time, step_size, algorithm, extrapolation, speed)
     _apply_step_overrides(raw, path, step_size, tolerance, max_step)
+    if log_interval is not None:
+        raw.setdefault("log", {})["interval"] = options.LOG_INTERVAL.check(log_interval)
     alg = raw["algorithm"]
     scheme = algorithms.get(alg["name"], f"{path}: algorithm.name")
 
@@ -162,7 +165,9 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
                          step_size=h, algorithm=alg["name"], extrapolation=int(alg.get("extrapolation", 1)),
                          order=alg.get("order"), solve_initial_loops=bool(alg.get("solve_initial_loops", True)),
                          track=raw.get("track"), log_patterns=log.get("signals", ["*"]),
-                         decimation=int(log.get("decimation", 1)), implicit=alg,
+                         decimation=int(log.get("decimation", 1)), log_interval=_log_interval(path, log, start, stop,
+                                                                                              h, step),
+                         implicit=alg,
                          impedance=bool(alg.get("impedance", scheme.impedance)),
                          energy_warning=float(alg.get("energy_warning", DEFAULT_ENERGY_WARNING)),
                          energy_monitor=bool(alg.get("energy_monitor", True)) and scheme.energy_monitor,
@@ -219,6 +224,19 @@ def _apply_overrides(raw: dict, path: Path, sets, sources, stop_time, step_size,
     if extrapolation is not None:
         alg["extrapolation"] = options.EXTRAPOLATION.check(extrapolation)
     raw["algorithm"] = alg
+
+
+def _log_interval(path: Path, log: dict, start: float, stop: float, h: float, step) -> float | None:
+    """The orchestration's log.interval [s], checked against its decimation, run and fixed step."""
+    if "interval" not in log:
+        return None
+    interval = options.LOG_INTERVAL.check(log["interval"], f"{path}: log.interval")
+    if "decimation" in log:
+        raise CosimError(f"{path}: log: give log.interval or log.decimation, not both")
+    _grid.check_count(path, start, stop, interval, key="log.interval")
+    if step is None:
+        _grid.log_decimation(path, interval, h)
+    return float(interval)
 
 
 def _apply_step_overrides(raw: dict, path: Path, step_size, tolerance, max_step) -> None:

@@ -68,6 +68,7 @@ class RunOptions:
     step_size: float | None = None  # [s] a fixed step (with a tolerance: the first step)
     tolerance: float | None = None  # run by tolerance (cosim.execution.stepcontrol)
     max_step: float | None = None  # [s] the largest step of a run by tolerance
+    log_interval: float | None = None  # [s] log a point every this long (default: every step)
     algorithm: str | None = None  # a registered algorithm (cosim.execution.algorithms)
     extrapolation: int | None = None  # 0, 1, 2
     speed: float | None = None  # the track's forward speed [m/s]
@@ -118,7 +119,7 @@ def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunR
             execution = Execution(orch, instances, external, plan, stop=stop)  # refuses before any log exists
             if out is not None:
                 logger = open_log(orch, plan, external, out, opts.epoch, opts.live)
-                execution.add_observer(LogObserver(logger, orch.decimation))
+                execution.add_observer(LogObserver(logger, orch.decimation, orch.log_interval, orch.path))
             if opts.progress is not None:
                 execution.add_observer(ProgressObserver(opts.progress))
             return RunResult(orch, _run(execution, logger, opts.progress), out)
@@ -174,8 +175,11 @@ class _StopOnSignals:
 
 def log_points(orch: _orch.Orchestration) -> float:
     """The messages the run's log holds: exactly with fixed steps, at least with steps by tolerance."""
+    span = orch.stop_time - orch.start_time
+    if orch.log_interval:
+        return math.floor(span / orch.log_interval + 1e-9) + 2
     h = orch.step.max if orch.step is not None else orch.step_size
-    return math.ceil((orch.stop_time - orch.start_time) / h) / orch.decimation + 1
+    return math.ceil(span / h) / orch.decimation + 1
 
 
 def log_target(orch: _orch.Orchestration, output) -> Path:

@@ -42,14 +42,25 @@ class TimeGrid:
         return self.t0 + n * self.h if n <= self.n_full else t_prev + self.h_last
 
 
-def check_count(path, t0: float, t1: float, h: float, adaptive: bool = False) -> None:
+def check_count(path, t0: float, t1: float, h: float, adaptive: bool = False, key: str | None = None) -> None:
     """Refuse a run of more than :data:`MAX_STEPS` steps of ``h`` [s] (a run by tolerance: of its largest
-    step) over t0–t1 [s], before anything is allocated."""
+    step; ``key``: what ``h`` is, if not a step) over t0–t1 [s], before anything is allocated."""
     n = (t1 - t0) / h
     if n > MAX_STEPS:
-        key, size = ("step.max", "at most ") if adaptive else ("step_size", "")
+        key, size = ("step.max", "at most ") if adaptive else (key or "step_size", "")
         raise CosimError(f"{path}: {key}: {n:.3g} steps of {size}{h:g} s over {t0:g}–{t1:g} s is more than the "
                          f"{MAX_STEPS:.0e} a run may take; give a larger {key} or a shorter run")
+
+
+def log_decimation(path, interval: float, h: float) -> int:
+    """The steps of ``h`` [s] between two logged points ``interval`` [s] apart; refused (one line) when
+    the interval is not a whole number of steps."""
+    k = interval / h
+    n = round(k)
+    if n < 1 or abs(k - n) > 1e-9 * k:
+        raise CosimError(f"{path}: log.interval: {interval:g} s is not a whole number of steps of {h:g} s; give a "
+                         f"multiple of the step (such as {max(n, 1) * h:g} s) or run by tolerance")
+    return n
 
 
 def fixed(orch, track=None, theta=None, track_pos=None) -> TimeGrid:
@@ -101,6 +112,7 @@ class AdaptiveGrid:
     h_max: float  # [s]
     breakpoints: np.ndarray  # [s] sorted, in (t0, t1], t1 last
     external: object = None
+    log_interval: float | None = None  # [s] steps also end on t0 + j·log_interval (not discontinuities)
     track_at = None  # external inputs are evaluated at each step's own times
     track_step = None
     adaptive = True
@@ -111,12 +123,23 @@ class AdaptiveGrid:
         ends on the breakpoint."""
         bp = self.breakpoints
         b = float(bp[np.searchsorted(bp, t + 1e-12 * max(1.0, abs(t)), side="right")]) if t < self.t1 else self.t1
-        rest = b - t
+        log = self.next_log_point(t)
+        if log < b * (1 - 1e-12):  # a logged point comes first: land on it, but it is no discontinuity
+            return self._towards(log - t, h)[0], False
+        return self._towards(b - t, h)
+
+    def _towards(self, rest: float, h: float) -> tuple[float, bool]:
         if rest <= 1.1 * h and rest <= self.h_max:
             return rest, True
         if rest < 2.0 * h:
             return 0.5 * rest, False
         return h, False
+
+    def next_log_point(self, t: float) -> float:
+        """The first point of the log grid after ``t`` [s] (inf without one)."""
+        if not self.log_interval:
+            return math.inf
+        return self.t0 + (math.floor((t - self.t0) / self.log_interval + 1e-9) + 1) * self.log_interval
 
 
 def adaptive(orch, spec, external=None) -> AdaptiveGrid:
@@ -129,4 +152,5 @@ def adaptive(orch, spec, external=None) -> AdaptiveGrid:
         if hasattr(part, "breakpoints"):
             times += [b for b in part.breakpoints() if t0 < b < t1]
     bps = np.unique(np.asarray(times, dtype=float))
-    return AdaptiveGrid(t0, t1, min(spec.initial, t1 - t0), spec.min, spec.max, bps, external=external)
+    return AdaptiveGrid(t0, t1, min(spec.initial, t1 - t0), spec.min, spec.max, bps, external=external,
+                        log_interval=orch.log_interval)

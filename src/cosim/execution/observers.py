@@ -70,11 +70,13 @@ class RunStats:
 
 class LogObserver:
     """Writes the logged signals to the run's log (:class:`cosim.logs.McapLog`) at every
-    ``decimation``-th point, at the stop time when a last short step lands on it, and at a point
-    where the run ends early."""
+    ``decimation``-th point, or every ``interval`` [s] (fixed steps: every so many steps; by tolerance,
+    where the steps land on t0 + j·interval), at the stop time when a last short step lands on it, and
+    at a point where the run ends early."""
 
-    def __init__(self, log, decimation: int = 1):
-        self.log, self.decimation = log, decimation
+    def __init__(self, log, decimation: int = 1, interval: float | None = None, path=None):
+        self.log, self.decimation, self.interval, self.path = log, decimation, interval, path
+        self.logged = -1  # the last index j of t0 + j·interval logged
 
     def started(self, execution) -> None:
         idx, buf = execution.log_index, execution.system.buf
@@ -83,9 +85,21 @@ class LogObserver:
         grid = execution.grid
         self.last = grid.n_steps if not grid.adaptive and grid.h_last else -1
         self.t_end = grid.t1 if grid.adaptive else math.inf  # a run by tolerance logs its stop time
+        self.t0 = grid.t0
+        if self.interval and not grid.adaptive:  # a run pinned to fixed steps
+            from cosim.execution.grid import log_decimation
+
+            self.decimation, self.interval = log_decimation(self.path, self.interval, grid.h), None
 
     def point(self, n: int, t: float, h: float) -> None:
-        if n % self.decimation == 0 or n == self.last or t >= self.t_end:
+        if self.interval:
+            j = round((t - self.t0) / self.interval)
+            due = j > self.logged and abs(self.t0 + j * self.interval - t) <= 1e-9 * self.interval
+            if due:
+                self.logged = j
+        else:
+            due = n % self.decimation == 0
+        if due or n == self.last or t >= self.t_end:
             self.log.write(t, self._values())
 
     def final_point(self, t: float) -> None:

@@ -97,7 +97,10 @@ def _trial(job) -> dict:
         orch = _orch.load(path, sets=sets, speed=speed, stop_time=stop_time, step_size=step_size,
                           tolerance=tolerance, max_step=max_step)
         orch.log_patterns = list(signals)
-        orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size))) if orch.step is None else 1
+        if orch.step is None:
+            orch.decimation = max(1, int(round(SAMPLE_TIME / orch.step_size)))
+        else:  # by tolerance: the steps land on a uniform log grid, which the realisation needs
+            orch.decimation, orch.log_interval = 1, SAMPLE_TIME
         with tempfile.TemporaryDirectory(prefix="cosim_vcr_") as tmp:
             out = Path(tmp) / "trial.mcap"
             stopped = False
