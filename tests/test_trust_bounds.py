@@ -728,3 +728,149 @@ def test_a_log_never_fills_its_disk(small_disk, built_fmus):
     from mcap.reader import make_reader
     with open(small_disk.parent / "q.mcap", "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count > 4096
+
+
+def test_no_command_writes_into_cosims_fmu_cache(tmp_path, built_fmus):
+    """layout, design and synthesize --into wrote JSON over the cached built-in FMU their orchestration
+    used (named "mass", not by a file), and every later run failed until build-fmus --force."""
+    from cosim.fmi.build import cached_path
+
+    mass, controller = cached_path("mass"), cached_path("controller")
+    before = mass.read_bytes()
+    for args in (("layout", QUARTER, "-o", mass),
+                 ("design", "lq", ORCH / "quarter_car_active.json", "-o", controller),
+                 ("synthesize", "1000 / 1", "--into", QUARTER, "-o", mass),
+                 ("run", QUARTER, "--stop-time", "0.01", "-o", mass.parent / "x.mcap")):
+        r = cosim_cli(*args)
+        assert r.returncode == 2 and "where cosim keeps its built FMUs" in r.stderr.strip().splitlines()[-1], r.stderr
+    assert mass.read_bytes() == before and not (mass.parent / "x.mcap").exists()
+
+
+def test_a_file_at_the_old_temporary_name_is_never_removed(tmp_path, log):
+    """Every writer removed whatever was at .NAME.PID.tmp beside its output; with the same PID (exec) a
+    user's file there, even the command's own input log, was deleted."""
+    import subprocess
+    import sys
+
+    script = (f'echo precious > .y.csv.$$.tmp; cp {log} .l.csv.$$.tmp; '
+              f'exec {sys.executable} -m cosim export {log} --csv y.csv')
+    r = subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    kept = sorted(p.name for p in tmp_path.glob(".*.tmp"))
+    assert len(kept) == 2 and (tmp_path / kept[1]).read_text() == "precious\n", kept
+    assert (tmp_path / "y.csv").stat().st_mode & 0o777 == 0o666 & ~_umask()
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fmu3(path, variables: str, library: bytes | None = None, pad: int = 0):
+    """An FMI 3.0 co-simulation FMU of ``variables`` (XML) only: no working library."""
+    md = ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" modelName="m" '
+          'instantiationToken="{abc}" variableNamingConvention="structured">'
+          '<CoSimulation modelIdentifier="m" canHandleVariableCommunicationStepSize="true"/><ModelVariables>'
+          '<Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>'
+          f'{variables}<Float64 name="y" valueReference="2" causality="output"/></ModelVariables>'
+          f'<ModelStructure><Output valueReference="2"/></ModelStructure></fmiModelDescription>' + " " * pad)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", md)
+        z.writestr("binaries/x86_64-linux/m.so", library if library is not None else b"\x7fELF")
+    orch = path.with_suffix(".json")
+    orch.write_text(json.dumps({"instances": {"a": {"fmu": path.name}}, "connections": [], "stop_time": 0.1,
+                                "step_size": 0.01}))
+    return orch
+
+
+def test_an_fmus_description_and_arrays_are_bounded_and_its_library_checked(tmp_path):
+    """A 100000 × 100000 FMI 3.0 array grew to 6 GB and a MemoryError; a 1.2 MB FMU whose
+    modelDescription.xml unzips to 363 MB was read whole (6 GB); a library of four bytes was a traceback."""
+    big = _fmu3(tmp_path / "big.fmu", '<Float64 name="u" valueReference="1" causality="input" start="0">'
+                '<Dimension start="100000"/><Dimension start="100000"/></Float64>')
+    one_line(cosim_cli("layout", big, "-o", tmp_path / "l.json"), "u (100000 × 100000)", "more than 100000")
+    many = _fmu3(tmp_path / "many.fmu", '<Float64 name="u" valueReference="1" causality="input" start="0"/>',
+                 pad=33 * 2**20)
+    one_line(cosim_cli("layout", many, "-o", tmp_path / "l.json"), "modelDescription.xml unzips to 33 MiB",
+             "more than the 32 MiB")
+    small = _fmu3(tmp_path / "small.fmu", '<Float64 name="u" valueReference="1" causality="input" start="0"/>')
+    one_line(cosim_cli("run", small, "-o", tmp_path / "s.mcap"), "small.fmu: its shared library cannot be loaded")
+    assert not (tmp_path / "l.json").exists() and not (tmp_path / "s.mcap").exists()
+
+
+@pytest.mark.parametrize("key, value, expected", [("tolerance", 1e-300, ">= 1e-12"),
+                                                  ("max_iterations", 10**9, "<= 1000"),
+                                                  ("min_step_size", 1e-300, ">= 1e-09")])
+def test_the_implicit_masters_iteration_is_bounded(tmp_path, built_fmus, key, value, expected):
+    """tolerance 1e-300 with 1e9 iterations ran for ever (SIGTERM waits for the step); a minimum step of
+    1e-300 split steps until a RecursionError."""
+    path = _orch(tmp_path, algorithm={"name": "implicit", key: value})
+    one_line(cosim_cli("run", path, "--stop-time", "0.05", "-o", tmp_path / "i.mcap"), f"algorithm.{key}", expected)
+
+
+def test_a_scheduler_that_is_no_dask_scheduler_is_one_line_before_any_folder(tmp_path, built_fmus):
+    """--scheduler garbage was a ValueError traceback, a server that never answers hung the batch, and the
+    batch's folder was made before."""
+    import socket
+
+    study = tmp_path / "b.json"
+    study.write_text(json.dumps({"orchestration": str(QUARTER), "grid": {"strut.c": [1000, 2000]}}))
+    one_line(cosim_cli("batch", study, "--scheduler", "garbage", "-o", tmp_path / "out"),
+             "--scheduler 'garbage': expected a Dask scheduler's address")
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(1)
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        one_line(cosim_cli("batch", study, "--scheduler", address, "-o", tmp_path / "out"),
+                 f"--scheduler {address}: no Dask scheduler answers there")
+    assert not (tmp_path / "out").exists()
+
+
+def test_values_that_are_not_real_or_finite_numbers(tmp_path, log, built_fmus):
+    """A derived value (−b − 1)^0.5 was a complex-number traceback; a ΣY speed of 1e-300 an OverflowError;
+    h2_step at a step of 1e-300 printed a warning and inf."""
+    study = tmp_path / "b.json"
+    study.write_text(json.dumps({"orchestration": str(ORCH / "quarter_car_parallel_inerter.json"),
+                                 "grid": {"strut.b": [0]}, "derived": {"x": "(0 - strut.b - 1) ** 0.5"}}))
+    one_line(cosim_cli("batch", study, "--dry-run"), "derived.x", "complex number", "expected a real number")
+    r = cosim_cli("metrics", log, "--metrics", "sum_y:tyre.load@speed=1e-300,axle_load=1")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    one_line(cosim_cli("metrics", log, "--metrics", "h2_step:body.top.z.a@step=1e-300"), "its value is inf",
+             "check its parameters")
+
+
+def test_numerical_trouble_is_one_line_not_warnings(tmp_path, built_fmus):
+    """identify against b = 1e308 printed four numpy warnings and a table of nan (exit 0); a Bott-Duffin
+    synthesis that fails printed two warnings before its error."""
+    rig = tmp_path / "rig.mcap"
+    assert cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "--stop-time", "1", "-o", rig, "-q").returncode == 0
+    one_line(cosim_cli("identify", rig, "--admittance", "b ; b=1e308"), "--admittance 'b ; b=1e308'",
+             "expected a finite, nonzero admittance")
+    num, den = [0.0], [1.0]
+    import numpy as np
+    for i in range(8):
+        w = 1.0 + 0.37 * i
+        a, b = [1, 1.2 * w, w * w], [1, 1.2 * w, 4 * w * w]
+        num, den = np.polyadd(np.polymul(num, b), np.polymul(den, a)), np.polymul(den, b)
+    text = " ".join(f"{v:.12g}" for v in num) + " / " + " ".join(f"{v:.12g}" for v in den)
+    one_line(cosim_cli("synthesize", text, "--method", "bott-duffin", "--electrical"), "bott-duffin")
+
+
+def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_fmus):
+    """SIGTERM during a trial: its cut log was analysed as a run-away, an IndexError traceback, exit 1."""
+    import signal
+    import subprocess
+    import sys
+
+    rw = tmp_path / "rw.json"
+    assert cosim_cli("vehicle", "restrained-wheelset", "-o", rw).returncode == 0
+    p = subprocess.Popen([sys.executable, "-m", "cosim", "critical-speed", str(rw), "--stop-time", "1",
+                          "--points", "50", "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    import time
+
+    time.sleep(4)  # inside the coarse grid of 50 trials (about 16 s here)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143 and "Traceback" not in err, (p.returncode, err)

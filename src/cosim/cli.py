@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -383,12 +384,28 @@ def _cmd_batch(args) -> int:
             print(f"{r.index:4d}  {r.key}  {r.case or '-'}  seed={r.seed}  {json.dumps(r.values)}")
         print(f"{len(b.runs)} runs")
         return 0
-    res = batch.run(b, out_dir=args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
-                    progress=not args.no_progress)
+    with _scheduler(args) as scheduler:
+        res = batch.run(b, out_dir=args.out, workers=args.workers, scheduler=scheduler, retries=args.retries,
+                        progress=not args.no_progress)
     print(batch.format_summary(res, b.value_keys, b.metric_names))
     if res.best:
         print(f"\nbest {b.best['over']} per case (also in {res.out_dir / 'best.csv'}):\n{res.best}")
     return 1 if res.failed else 0
+
+
+@contextlib.contextmanager
+def _scheduler(args):
+    """The Dask client of --scheduler, connected before the study makes its folder (None: local)."""
+    if not args.scheduler:
+        yield None
+        return
+    from cosim.studies.runners import connect
+
+    client = connect(args.scheduler)
+    try:
+        yield client
+    finally:
+        client.close()
 
 
 def _step_set(args) -> dict:
@@ -399,8 +416,10 @@ def _step_set(args) -> dict:
 def _cmd_optimize(args) -> int:
     from cosim.studies import optimize
 
-    res = optimize.run(optimize.load(args.opt, _step_set(args)), out_dir=args.out, workers=args.workers,
-                       scheduler=args.scheduler, progress=not args.no_progress, output=args.output)
+    spec = optimize.load(args.opt, _step_set(args))
+    with _scheduler(args) as scheduler:
+        res = optimize.run(spec, out_dir=args.out, workers=args.workers, scheduler=scheduler,
+                           progress=not args.no_progress, output=args.output)
     print(optimize.format_result(res))
     return 0 if res.feasible else 1
 

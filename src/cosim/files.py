@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -106,6 +107,27 @@ def same_file(a: Path, b: Path) -> bool:
     return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
 
 
+def fmu_cache() -> Path:
+    """Where built FMUs are kept: ``$COSIM_FMU_CACHE`` or ``~/.cache/cosim/fmus``."""
+    env = os.environ.get("COSIM_FMU_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "cosim" / "fmus"
+
+
+def extract_cache() -> Path:
+    """Where FMUs are unzipped to run: ``$COSIM_EXTRACT_CACHE`` or ``~/.cache/cosim/extracted``."""
+    env = os.environ.get("COSIM_EXTRACT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "cosim" / "extracted"
+
+
+def check_not_cache(out, flag: str = "-o") -> None:
+    """Refuse a file to write inside cosim's own caches (a built-in FMU, an unzipped one)."""
+    where = Path(os.path.realpath(Path(out).parent))
+    for root, what in ((fmu_cache(), "built FMUs"), (extract_cache(), "unzipped FMUs")):
+        real = Path(os.path.realpath(root))
+        if where == real or real in where.parents:
+            raise CosimError(f"{flag} {out}: is inside {root}, where cosim keeps its {what}; write it elsewhere")
+
+
 def check_target(out, inputs=(), what: str = "output", flag: str = "-o") -> Path:
     """``out`` checked as a file to write: not a folder, device, pipe or socket, and not the same
     file as any of ``inputs`` (paths, or (path, "the log read") pairs naming what each is)."""
@@ -120,6 +142,7 @@ def check_target(out, inputs=(), what: str = "output", flag: str = "-o") -> Path
         path, name = item if isinstance(item, tuple) else (item, "an input of this command")
         if path is not None and same_file(out, Path(path)):
             raise CosimError(f"{flag} {out}: is {name}; write the {what} to another file")
+    check_not_cache(out, flag)
     return out
 
 
@@ -130,17 +153,22 @@ def writing(out, inputs=(), what: str = "output", flag: str = "-o"):
     on any error the temporary file is removed and ``out`` is as it was.  A failure of the
     file system (permissions, full disk) is one line naming ``out``."""
     out = check_target(out, inputs, what, flag)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp = None
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        _remove(tmp)  # a link planted at the temporary name is removed, never followed
+        fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)  # new, never followed
+        tmp = Path(name)
+        os.fchmod(fd, 0o666 & ~_umask())  # as a file opened for writing would be, not mkstemp's 0600
+        os.close(fd)
         yield tmp
         os.replace(tmp, out)
     except OSError as e:
-        _remove(tmp)
+        if tmp is not None:
+            _remove(tmp)
         raise CosimError(f"{out}: cannot write the {what}: {e.strerror or e}") from None
     except BaseException:
-        _remove(tmp)
+        if tmp is not None:
+            _remove(tmp)
         raise
 
 
@@ -176,6 +204,12 @@ def free_name(path: Path) -> Path:
         cand = path.with_name(f"{path.stem}-{k}{path.suffix}")
         k += 1
     return cand
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _remove(path: Path) -> None:

@@ -15,7 +15,7 @@ from cosim import orchestration as _orch
 from cosim import tracks as _track
 from cosim import options as _options
 from cosim.errors import CosimError, RunInterrupted, SimulationStopped
-from cosim.files import same_file
+from cosim.files import check_not_cache, same_file
 from cosim.fmi import open_instance
 from cosim.fmi.instance import FmuInstance
 from cosim.logs import McapLog
@@ -211,6 +211,7 @@ def log_target(orch: _orch.Orchestration, output) -> Path:
         if same_file(out, Path(p)):
             raise _options.OptionError(_options.OUTPUT, str(out), f"is {what} of this run; the log must go to "
                                                                   f"another file")
+    check_not_cache(out)
     return out
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from cosim.errors import CosimError
+from cosim.files import fmu_cache
 
 # name -> script; "contact" is the same point contact as "tyre" (e.g. the vertical rail-wheel contact)
 BUILTINS = {"mass": "cosim_mass", "strut": "cosim_strut", "tyre": "cosim_tyre", "contact": "cosim_tyre",
@@ -46,8 +47,7 @@ def sources_dir() -> Path:
 
 def cache_dir() -> Path:
     """Where built FMUs are kept: ``$COSIM_FMU_CACHE`` or ``~/.cache/cosim/fmus``."""
-    env = os.environ.get("COSIM_FMU_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "cosim" / "fmus"
+    return fmu_cache()
 
 
 def _kernel_files(src: Path) -> list[Path]:

@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from cosim.errors import CosimError, shown
+from cosim.files import extract_cache
 
 DONE = ".cosim-extracted"  # marker written last; its mtime is the folder's last use
 KEEP_DAYS = 30
@@ -56,8 +57,7 @@ def _check_sizes(archive: Path, infos) -> None:
 
 
 def root() -> Path:
-    env = os.environ.get("COSIM_EXTRACT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "cosim" / "extracted"
+    return extract_cache()
 
 
 def safe_extract(archive: Path, dest: Path) -> Path:

@@ -22,6 +22,17 @@ _LIVE: dict[str, "FmuInstance"] = {}
 _ABANDONED: list["FmuInstance"] = []  # instances left after a failed initialisation (see abandon)
 
 
+def load_slave(slave_class, info: FmuInfo, directory: str, name: str):
+    """fmpy's slave of ``info`` unzipped in ``directory``: its shared library loaded, or one line naming
+    the FMU when the library cannot be (not a library, a missing symbol or dependency)."""
+    try:
+        return slave_class(guid=info.guid, unzipDirectory=directory, modelIdentifier=info.identifier,
+                           instanceName=name)
+    except Exception as e:  # noqa: BLE001 - whatever fmpy meets loading the FMU's library is the FMU's
+        why = " ".join(str(e).replace(directory, "").split())
+        raise CosimError(f"{info.path}: its shared library cannot be loaded ({why[:300]})") from None
+
+
 def register_live(fmu: "FmuInstance") -> None:
     _LIVE[fmu.name] = fmu
 

@@ -14,7 +14,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
 
 from cosim.errors import CosimError
 from cosim.fmi.extract import extracted
-from cosim.fmi.instance import _LIVE, FmuInstance
+from cosim.fmi.instance import _LIVE, FmuInstance, load_slave
 
 
 class Fmu2Instance(FmuInstance):
@@ -27,8 +27,7 @@ class Fmu2Instance(FmuInstance):
     def instantiate(self) -> None:
         info = self.info
         info.check_binary()
-        self._slave = FMU2Slave(guid=info.guid, unzipDirectory=str(extracted(info.path)),
-                                modelIdentifier=info.identifier, instanceName=self.name)
+        self._slave = load_slave(FMU2Slave, info, str(extracted(info.path)), self.name)
         self._callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(self._log)  # logging on, or Python errors vanish
         self._callbacks.logger = self._logger

@@ -15,7 +15,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from cosim.errors import CosimError
 from cosim.fmi.extract import extracted
-from cosim.fmi.instance import FmuInstance, register_live
+from cosim.fmi.instance import FmuInstance, load_slave, register_live
 from cosim.fmi.model import FLOAT32_MAX, INT_RANGE, FmuInfo, flatten
 
 _CTYPES = {"Float64": ctypes.c_double, "Float32": ctypes.c_float, "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8,
@@ -43,8 +43,7 @@ class Fmu3Instance(FmuInstance):
     def instantiate(self) -> None:
         info = self.info
         info.check_binary()
-        self._slave = FMU3Slave(guid=info.guid, unzipDirectory=str(extracted(info.path)),
-                                modelIdentifier=info.identifier, instanceName=self.name)
+        self._slave = load_slave(FMU3Slave, info, str(extracted(info.path)), self.name)
         register_live(self)
         self._call("fmi3InstantiateCoSimulation", lambda: self._slave.instantiate(
             loggingOn=True, eventModeUsed=False, earlyReturnAllowed=False, logMessage=self._log3))

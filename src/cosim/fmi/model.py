@@ -11,6 +11,7 @@ row-major), all sharing the array's value reference.
 """
 from __future__ import annotations
 
+import math
 import re
 import zipfile
 from dataclasses import dataclass, field
@@ -47,6 +48,23 @@ def _typed(vtype: str, start):
     if vtype == "Real":
         return float(start)
     return start
+
+
+MAX_MODEL_DESCRIPTION = 32 * 2**20  # [bytes] of an FMU's modelDescription.xml, unzipped
+MAX_ELEMENTS = 100_000  # variables of an FMU 3.0, each array element counted
+
+
+def _check_size(path: Path) -> None:
+    """Refuse an FMU whose modelDescription.xml would unzip beyond MAX_MODEL_DESCRIPTION (before fmpy
+    reads it whole)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            size = z.getinfo("modelDescription.xml").file_size
+    except (zipfile.BadZipFile, KeyError, OSError):
+        return  # fmpy's reading says what is wrong
+    if size > MAX_MODEL_DESCRIPTION:
+        raise CosimError(f"{path}: its modelDescription.xml unzips to {size / 2**20:.0f} MiB, more than the "
+                         f"{MAX_MODEL_DESCRIPTION / 2**20:.0f} MiB cosim reads")
 
 
 def _elements(shape: tuple) -> list[str]:
@@ -104,6 +122,7 @@ class FmuInfo:
         path = Path(path)
         if not path.exists():
             raise CosimError(f"FMU file {path} does not exist")
+        _check_size(path)
         try:
             md = read_model_description(str(path))
         except Exception as e:  # noqa: BLE001 - any unreadable archive is the user's file
@@ -160,9 +179,15 @@ def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str
     variables: dict[str, Variable] = {}
     arrays: dict[str, list[str]] = {}
     shapes: dict[str, tuple] = {}
+    count = 0
     for v in md.modelVariables:
         if v.causality == "independent":
             continue
+        count += math.prod(v.shape or ())
+        if count > MAX_ELEMENTS:
+            shape = " × ".join(map(str, v.shape or ())) or "1"
+            raise CosimError(f"{path}: {v.name} ({shape}): the FMU's variables and array elements come to more "
+                             f"than {MAX_ELEMENTS}; cosim handles each element as a signal")
         if v.type == "Clock" or getattr(v, "clocks", None):
             raise CosimError(f"{path}: {v.name} is {'a clock' if v.type == 'Clock' else 'clocked'}; clocks need "
                              f"event mode or scheduled execution, which cosim's fixed-step co-simulation does not use")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.review import analysis
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.logs import read
 
 
@@ -128,7 +128,13 @@ def identify(path, displacement: str = "rig.x", force: str = "rig.load_cell", st
         out["fit"] = {"k": k, "c": c, "b": b}
     model = fmus.get(strut, {}).get("model")
     if admittance:
-        model, G = f"given: {admittance}", given_admittance(admittance, fk)
+        model = f"given: {admittance}"
+        with np.errstate(all="ignore"):
+            G = given_admittance(admittance, fk)
+        bad = ~np.isfinite(G) | (G == 0)
+        if bad.any():
+            raise CosimError(f"--admittance {shown(admittance, 60)}: its value at {fk[bad][0]:.4g} Hz is "
+                             f"{complex(G[bad][0])}; expected a finite, nonzero admittance")
     else:
         G = theory(model, params.get(strut, {}), fk) if model else None
     if G is not None:

@@ -125,48 +125,58 @@ def evaluate(spec: Spec, data, units: dict | None = None) -> dict:
     fs = 1.0 / dt
     p = spec.params
     try:
-        n = spec.name
-        if n in ("rms", "j1"):
-            v = analysis.rms(arrays[0], t)  # over time: exact on a variable-step log
-        elif n == "peak":
-            v = analysis.peak(arrays[0])
-        elif n in ("iso2631_wk", "iso2631_wd", "wb_rms"):
-            v = metrics.weighted_rms(xs[0], fs, {"iso2631_wk": "Wk", "iso2631_wd": "Wd", "wb_rms": "Wb"}[n])
-        elif n == "n_mv":
-            v = metrics.n_mv(*xs, fs=fs, window=p.get("window", 5.0))
-        elif n == "sperling_wz":
-            v = metrics.sperling_wz(xs[0], fs, p.get("direction", "vertical"))
-        elif n == "dynamic_tyre_load":
-            v = analysis.rms(arrays[0] - p.get("static", 0.0), t)  # metrics.dynamic_tyre_load over time
-        elif n == "working_space_peak":
-            v = metrics.working_space(arrays[0])["peak"]
-        elif n == "working_space_rms":
-            v = analysis.rms(arrays[0], t)
-        elif n == "settling_time":
-            v = metrics.settling_time(t, arrays[0], p.get("final"))
-        elif n == "h2_step":
-            if "step" not in p:
-                raise CosimError(f"metric {spec.text!r}: give the input step's height, e.g. @step=0.01 [m]")
-            v = metrics.h2_norm_from_step(t, arrays[0], p["step"])  # a trapezoid over the log's own times
-        elif n in ("sum_y", "sum_y_ratio"):
-            if "axle_load" not in p:
-                raise CosimError(f"metric {spec.text!r}: give the static axle load, e.g. @axle_load=96000 [N]")
-            speed = p.get("speed") or _track_speed(data)
-            if not speed:
-                raise CosimError(f"metric {spec.text!r}: the log has no track speed; give @speed=m/s")
-            r = metrics.sum_y(xs, dt, speed, p["axle_load"])
-            v = r["peak"] if n == "sum_y" else r["ratio"]
-        elif n == "wear_number":
-            v = analysis.time_mean(metrics.wear_number(*arrays), t)
-        else:  # pragma: no cover - METRICS and this switch list the same names
-            raise CosimError(f"metric {spec.text!r} has no implementation")
+        with np.errstate(all="ignore"):  # a value that is not finite is said below, not warned of
+            v = _value(spec, t, arrays, xs, dt, fs, p, data)
     except ValueError as e:
         raise CosimError(f"metric {spec.text!r}: {e}") from None
+    if not np.isfinite(v) and all(np.all(np.isfinite(a)) for a in arrays):
+        raise CosimError(f"metric {spec.text!r}: its value is {float(v)} though the signals are finite; check its "
+                         f"parameters")
     unit = METRICS[spec.name][1]
     if unit == "=":
         unit = (units or {}).get(spec.signals[0], "")
     return {"metric": spec.name, "signals": ",".join(spec.signals), "value": float(v), "unit": unit,
             "spec": spec.text}
+
+
+def _value(spec: Spec, t, arrays, xs, dt: float, fs: float, p: dict, data) -> float:
+    """The metric's value: ``arrays`` the signals at the log's times ``t``, ``xs`` resampled every ``dt``."""
+    n = spec.name
+    if n in ("rms", "j1"):
+        v = analysis.rms(arrays[0], t)  # over time: exact on a variable-step log
+    elif n == "peak":
+        v = analysis.peak(arrays[0])
+    elif n in ("iso2631_wk", "iso2631_wd", "wb_rms"):
+        v = metrics.weighted_rms(xs[0], fs, {"iso2631_wk": "Wk", "iso2631_wd": "Wd", "wb_rms": "Wb"}[n])
+    elif n == "n_mv":
+        v = metrics.n_mv(*xs, fs=fs, window=p.get("window", 5.0))
+    elif n == "sperling_wz":
+        v = metrics.sperling_wz(xs[0], fs, p.get("direction", "vertical"))
+    elif n == "dynamic_tyre_load":
+        v = analysis.rms(arrays[0] - p.get("static", 0.0), t)  # metrics.dynamic_tyre_load over time
+    elif n == "working_space_peak":
+        v = metrics.working_space(arrays[0])["peak"]
+    elif n == "working_space_rms":
+        v = analysis.rms(arrays[0], t)
+    elif n == "settling_time":
+        v = metrics.settling_time(t, arrays[0], p.get("final"))
+    elif n == "h2_step":
+        if "step" not in p:
+            raise CosimError(f"metric {spec.text!r}: give the input step's height, e.g. @step=0.01 [m]")
+        v = metrics.h2_norm_from_step(t, arrays[0], p["step"])  # a trapezoid over the log's own times
+    elif n in ("sum_y", "sum_y_ratio"):
+        if "axle_load" not in p:
+            raise CosimError(f"metric {spec.text!r}: give the static axle load, e.g. @axle_load=96000 [N]")
+        speed = p.get("speed") or _track_speed(data)
+        if not speed:
+            raise CosimError(f"metric {spec.text!r}: the log has no track speed; give @speed=m/s")
+        r = metrics.sum_y(xs, dt, speed, p["axle_load"])
+        v = r["peak"] if n == "sum_y" else r["ratio"]
+    elif n == "wear_number":
+        v = analysis.time_mean(metrics.wear_number(*arrays), t)
+    else:  # pragma: no cover - METRICS and this switch list the same names
+        raise CosimError(f"metric {spec.text!r} has no implementation")
+    return v
 
 
 def _track_speed(data) -> float | None:

@@ -239,7 +239,7 @@ def sum_y(lateral_forces, dt: float, speed: float, axle_load: float, distance: f
     over ``distance`` [m] (2 m; window = distance/(speed·dt) samples at ``speed`` [m/s]), its peak
     |ΣY| [N], the limit W/3 + 10 kN for the axle load ``axle_load`` [N] and their ratio."""
     total = np.sum([np.asarray(f, dtype=float) for f in lateral_forces], axis=0)
-    n = max(1, int(round(distance / (speed * dt))))
+    n = max(1, int(round(min(distance / (speed * dt), total.size))))  # at most the whole record
     filt = moving_average(total, n)
     pk = float(np.max(np.abs(filt)))
     lim = sum_y_limit(axle_load)

@@ -20,6 +20,7 @@ MAX_XML = 64 * 2**20  # [bytes] an SSD or SSV, uncompressed
 _PARSER = etree.XMLParser(resolve_entities=False, no_network=True)  # no entity expansion, no fetching
 
 
+MAX_PARAMETERS = 1_000_000  # parameter values an archive's bindings set, all together
 RUN_KEYS = {"step_size", "step", "algorithm", "description", "impedance_connections", "log", "sources", "track"}
 
 def _parse(z: zipfile.ZipFile, member: str, where: str):
@@ -119,11 +120,15 @@ def to_raw(path) -> tuple[dict, Path]:
             src = _inside(dest, c.get("source", ""), f"{ssd}: Component {cname!r}", "source")
             instances[cname] = {"fmu": str(src), "parameters": {}}
 
+        parsed, applied = {}, [0]  # each .ssv file parsed once; parameters set so far
+
         def bind(binding, where, component=None):
             src = binding.get("source")
             at = f"{ssd}: {where}"
             if src is not None:
-                pset = _parse(z, src, at)
+                if src not in parsed:
+                    parsed[src] = _parse(z, src, at)
+                pset = parsed[src]
                 prefix, at = "", f"{path}: {clip(src, 60)} (bound in {where})"
             else:
                 pset = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
@@ -131,6 +136,9 @@ def to_raw(path) -> tuple[dict, Path]:
                 if pset is None:
                     return
             for p in pset.findall("ssv:Parameters/ssv:Parameter", NS):
+                applied[0] += 1
+                if applied[0] > MAX_PARAMETERS:
+                    raise CosimError(f"{at}: the archive's bindings set more than {MAX_PARAMETERS} parameters")
                 full = prefix + p.get("name", "")
                 inst, var = (component, full) if component else full.partition(".")[::2]
                 if inst not in instances or not var:

@@ -28,7 +28,7 @@ import numpy as np
 
 from cosim.coupling.energy import CouplingEnergyWarning
 from cosim import options
-from cosim.errors import CosimError, SimulationStopped, shown
+from cosim.errors import CosimError, RunInterrupted, SimulationStopped, shown
 
 SAMPLE_TIME = 0.005  # [s] the trials' logs are decimated to about this (200 Hz)
 
@@ -109,7 +109,7 @@ def _trial(job) -> dict:
                 try:
                     flagged = simulate(orch, output=out).stats.energy_warnings
                 except SimulationStopped as e:  # a run-away (NaN/Inf): read what was logged
-                    if not out.exists():
+                    if isinstance(e, RunInterrupted) or not out.exists():
                         raise
                     stopped, flagged = True, getattr(e, "energy_warnings", [])
             data = read(out, signals=list(signals))
@@ -121,6 +121,8 @@ def _trial(job) -> dict:
             amp = float(np.max(np.abs(Y[ok]))) if ok.any() else float("inf")
         return {"speed": speed, "sigma": sigma, "frequency": freq, "amplitude": amp,
                 "numerical": _numerical(flagged, stopped, sigma, freq)}
+    except RunInterrupted:
+        raise
     except CosimError as e:
         return {"speed": speed, "error": str(e)}
 

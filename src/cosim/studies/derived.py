@@ -98,7 +98,11 @@ def evaluate(tree: ast.Expression, run_values: dict, base, where: str) -> float:
         return parameter(run_values, base, node.value.id, node.attr, where)
 
     try:
-        value = float(ev(tree))
+        value = ev(tree)
+        if isinstance(value, complex):  # a negative number to a fractional power
+            raise CosimError(f"{where}: the value is the complex number {value:.6g} for the run with values "
+                             f"{run_values}; expected a real number")
+        value = float(value)
     except ZeroDivisionError:
         raise CosimError(f"{where}: division by zero for the run with values {run_values}") from None
     except (OverflowError, RecursionError):

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -29,6 +30,7 @@ import time
 import traceback
 from pathlib import Path
 
+from cosim.errors import CosimError, clip, shown
 from cosim.files import open_own
 from cosim.studies.worker import RESULT, die_with_parent, row_of, write_json_durably
 
@@ -266,6 +268,38 @@ def run_isolated(payload: dict, retries: int = 1) -> dict:
     return died_row(payload, retries + 1, reasons)
 
 
+SCHEDULER = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?[A-Za-z0-9_.\-]+:\d{1,5}|(?:tcp|tls|ws|wss|ucx)://\[[0-9A-Fa-f:]+\]:\d{1,5}")
+
+
+CONNECT_TIMEOUT = 15.0  # [s] to reach a Dask scheduler
+
+
+def connect(address: str):
+    """A ``distributed.Client`` of the Dask scheduler at ``address`` (tcp://host:port), or one line
+    saying why there is none (a malformed address, nothing there, not a Dask scheduler; 10 s at most)."""
+    from distributed import Client
+
+    if not isinstance(address, str) or not SCHEDULER.fullmatch(address):
+        raise CosimError(f"--scheduler {shown(address)}: expected a Dask scheduler's address, such as "
+                         f"tcp://host:8786")
+    got: list = []
+
+    def attempt():
+        try:
+            got.append(Client(address, timeout="10s"))
+        except Exception as e:  # noqa: BLE001 - refused, timed out, or a server that speaks something else
+            got.append(e)
+
+    thread = threading.Thread(target=attempt, daemon=True)  # a server that accepts and never answers
+    thread.start()
+    thread.join(CONNECT_TIMEOUT)
+    if got and isinstance(got[0], Client):
+        return got[0]
+    why = (" ".join(str(got[0]).split()) or type(got[0]).__name__) if got else \
+        f"nothing answered within {CONNECT_TIMEOUT:g} s"
+    raise CosimError(f"--scheduler {address}: no Dask scheduler answers there ({clip(why, 200)})")
+
+
 class DaskRunner:
     """Runs on a Dask distributed cluster: ``address`` of a scheduler or a ``distributed.Client``.
 
@@ -280,7 +314,7 @@ class DaskRunner:
     def map(self, payloads: list[dict], on_row=None) -> list[dict]:
         from distributed import Client, as_completed
 
-        client = self.scheduler if isinstance(self.scheduler, Client) else Client(self.scheduler)
+        client = self.scheduler if isinstance(self.scheduler, Client) else connect(self.scheduler)
         own = client is not self.scheduler
         try:
             keys = [f"cosim-run-{p['run']}-{os.getpid()}-{i}" for i, p in enumerate(payloads)]

@@ -65,7 +65,8 @@ def synthesize(Z: Rational, method: str = "auto") -> Realisation:
     if Zr.degree > 0:
         check_positive_real(Zr)
     note = f"common factors cancelled (degree {Z.degree} -> {Zr.degree})" if Zr.degree < Z.degree else ""
-    real = _synthesize(Zr, method, Z)
+    with np.errstate(all="ignore"):  # overflow in a bad realisation is caught by its checks, not warned of
+        real = _synthesize(Zr, method, Z)
     if note:
         real.notes = f"{note}; {real.notes}"
     return real
