@@ -857,8 +857,10 @@ def test_numerical_trouble_is_one_line_not_warnings(tmp_path, built_fmus):
     one_line(cosim_cli("synthesize", text, "--method", "bott-duffin", "--electrical"), "bott-duffin")
 
 
-def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_fmus):
-    """SIGTERM during a trial: its cut log was analysed as a run-away, an IndexError traceback, exit 1."""
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_fmus, workers):
+    """SIGTERM during a trial: its cut log was analysed as a run-away, an IndexError traceback, exit 1;
+    with a pool, the trials wrote BrokenPipeError tracebacks and leaked semaphores."""
     import signal
     import subprocess
     import sys
@@ -866,11 +868,12 @@ def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_f
     rw = tmp_path / "rw.json"
     assert cosim_cli("vehicle", "restrained-wheelset", "-o", rw).returncode == 0
     p = subprocess.Popen([sys.executable, "-m", "cosim", "critical-speed", str(rw), "--stop-time", "1",
-                          "--points", "50", "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          "--points", "50", "--workers", workers], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     import time
 
     time.sleep(4)  # inside the coarse grid of 50 trials (about 16 s here)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 143 and "Traceback" not in err, (p.returncode, err)
+    assert p.returncode == 143 and "Traceback" not in err and "leaked" not in err, (p.returncode, err)
+    assert err.strip().splitlines()[-1] == "cosim: critical speed: interrupted by SIGTERM" or workers == "1", err

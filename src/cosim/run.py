@@ -144,16 +144,20 @@ def simulate(orchestration, options: RunOptions | None = None, **fields) -> RunR
                 fmu.terminate()
 
 
+HANDLE_SIGNALS = True  # False in a process whose parent stops it (a critical-speed trial)
+
+
 class _StopOnSignals:
     """SIGINT and SIGTERM ask the master to stop after the current step (a second one stops at
-    once); installed only in the main thread, the previous handlers restored after the run."""
+    once); installed only in the main thread (and with HANDLE_SIGNALS), the previous handlers
+    restored after the run."""
 
     def __enter__(self):
         import signal
         import threading
 
         self.flag, self.saved = StopFlag(), {}
-        if threading.current_thread() is threading.main_thread():
+        if HANDLE_SIGNALS and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self.saved[sig] = signal.signal(sig, self._handler)
         return self.flag

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import threading
 import tempfile
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -76,11 +78,13 @@ def decay_rate(t: np.ndarray, y: np.ndarray, windows: int = 4) -> float:
     return float(np.polyfit(c, np.log(r), 1)[0])
 
 
-def growth_rate(t, Y) -> tuple[float, float]:
-    """(σ [1/s], frequency [Hz]) of the least damped oscillation in the free responses Y (N, p)."""
+def growth_rate(t, Y, tolerance: float | None = None) -> tuple[float, float]:
+    """(σ [1/s], frequency [Hz]) of the least damped oscillation in the free responses Y (N, p);
+    ``tolerance``: of a run by tolerance, whose step changes leave an error of about that order, which
+    the realisation must not fit as modes (its singular values below a tenth of it are dropped)."""
     from cosim.review.analysis import poles
 
-    p = poles(t, Y)
+    p = poles(t, Y, tol=max(1e-6, 0.1 * tolerance) if tolerance else 1e-6)
     if len(p):
         return float(p[0].real), float(p[0].imag / (2 * np.pi))
     return decay_rate(t, np.asarray(Y)[:, 0]), 0.0  # no oscillation resolved: envelope fit
@@ -115,7 +119,7 @@ def _trial(job) -> dict:
             data = read(out, signals=list(signals))
             Y = np.column_stack([data[s] for s in signals])
             ok = np.all(np.isfinite(Y), axis=1)
-            sigma, freq = growth_rate(data.time[ok], Y[ok])
+            sigma, freq = growth_rate(data.time[ok], Y[ok], orch.step.tolerance if orch.step else None)
             if not ok.all():
                 sigma = max(sigma, 1.0)
             amp = float(np.max(np.abs(Y[ok]))) if ok.any() else float("inf")
@@ -144,7 +148,38 @@ def _pool(workers: int):
     # cores the other workers hold cost milliseconds a step
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    return mp.get_context("spawn").Pool(workers)
+    return mp.get_context("spawn").Pool(workers, initializer=_quiet_worker)
+
+
+def _quiet_worker() -> None:
+    """A trial process: Ctrl-C is for the search (it terminates the pool), SIGTERM ends it at once."""
+    import cosim.run
+
+    cosim.run.HANDLE_SIGNALS = False
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+class _InterruptsPool:
+    """SIGINT and SIGTERM in the searching process raise RunInterrupted (the pool's trials are then
+    terminated, not left writing to a closed pipe); the previous handlers restored after."""
+
+    def __enter__(self):
+        self.saved = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved[sig] = signal.signal(sig, self._handler)
+        return self
+
+    @staticmethod
+    def _handler(signum, frame):
+        name = signal.Signals(signum).name
+        raise RunInterrupted(f"critical speed: interrupted by {name}", name)
+
+    def __exit__(self, *exc):
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        return False
 
 
 def _default_disturbance(orch) -> str:
@@ -202,6 +237,8 @@ def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0
                 progress(trials[-1])
         return [Trial(**r) for r in results]
 
+    guard = _InterruptsPool().__enter__() if pool else None
+    interrupted = None
     try:
         grid = np.linspace(v_min, v_max, max(points, 2))
         res = CriticalSpeed(str(path), list(signals), disturbance, None, "stable", trials=trials)
@@ -227,10 +264,23 @@ def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0
         res.v_cr, res.status = float(v_cr), "found"
         res.sigma_below, res.sigma_above, res.bracket = lo.sigma, hi.sigma, (lo.speed, hi.speed)
         return res
+    except RunInterrupted as e:
+        if pool is None:
+            raise
+        interrupted = (str(e), e.signal_name)
+        pool.terminate()  # the trials running are of no use now
+        pool.join()
     finally:
-        if pool:
+        if guard is not None:
+            guard.__exit__()
+        if pool and interrupted is None:
             pool.close()
             pool.join()
+    import gc
+
+    pool = None  # the traceback that held it is gone: its semaphores are released before os._exit
+    gc.collect()
+    raise RunInterrupted(*interrupted)
 
 
 def _narrow(run, lo: Trial, hi: Trial, bracket: float, workers: int, max_rounds: int) -> tuple[Trial, Trial]:
