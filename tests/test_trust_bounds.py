@@ -872,7 +872,7 @@ def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_f
                          text=True)
     import time
 
-    time.sleep(4)  # inside the coarse grid of 50 trials (about 16 s here)
+    time.sleep(4 if workers == "1" else 7)  # inside the coarse grid of 50 trials (about 16 s / 11 s here)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 143 and "Traceback" not in err and "leaked" not in err, (p.returncode, err)
