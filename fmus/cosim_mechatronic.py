@@ -53,6 +53,7 @@ from cosim_kernel.slave import PortSlave
 TERMINALS = ("top", "bottom")
 KINEMATIC = tuple(f"{t}.z.{q}" for t in TERMINALS for q in "xva")
 N_CIRCUITS = 3
+MAX_SCHEDULE = 1000  # items of a speed schedule (each is scanned at every step)
 # series part (inertance, damping) and parallel part of each layout, from b and c
 LAYOUTS = {"MS1": ((0, 0), (1, 1)), "MS2": ((0, 1), (1, 0)), "MS3": ((1, 0), (0, 1)), "MS4": ((1, 1), (0, 0))}
 
@@ -130,6 +131,8 @@ class CosimMechatronic(PortSlave):
         self.K = float(np.sqrt(p["K_m"]))
         self.circuits = [cc.parse(p[f"circuit{n}"], p["R_a"], p["L_a"]) for n in range(1, N_CIRCUITS + 1)]
         self.schedule = []
+        if str(p["schedule"]).count(",") >= MAX_SCHEDULE:
+            raise ValueError(f"schedule: more than the {MAX_SCHEDULE} items a schedule may have")
         for item in filter(None, (s.strip() for s in str(p["schedule"]).split(","))):
             try:
                 sp, idx = item.split(":")

@@ -92,7 +92,7 @@ class CosimRig(PortSlave):
                 data = np.loadtxt(p["file"], delimiter=",", comments="#", skiprows=1, ndmin=2)
             except (OSError, ValueError) as e:
                 raise ValueError(f"rig profile file {p['file']!r}: {e}") from None
-            self.table = (data[:, 0], data[:, 1])
+            self.table = (np.ascontiguousarray(data[:, 0]), np.ascontiguousarray(data[:, 1]))  # np.interp copies strided views per call
         self.x = float(np.clip(self.command(self.time), -p["stroke"], p["stroke"])) if p["profile"] == "step" \
             and p["t_step"] <= self.time else 0.0
         self.v = 0.0

@@ -6,6 +6,7 @@ import os
 import struct
 import zipfile
 
+import numpy as np
 import pytest
 
 from conftest import ORCH, cosim_cli
@@ -326,8 +327,9 @@ def test_metric_parameters_and_modes_of_a_constant_signal(log):
     one_line(cosim_cli("modes", log, "--signals", "body.bottom.z.K"), "do not move")  # a LinAlgError
 
 
-def _cosim_like(path, names, sizes):
-    """An MCAP with a /cosim channel declaring ``names`` and messages of ``sizes`` bytes."""
+def _cosim_like(path, names, sizes, metadata=None, attachments=None, data=None):
+    """An MCAP with a /cosim channel declaring ``names`` and messages of ``sizes`` bytes (``data``: of
+    each message instead), ``metadata`` records and ``attachments``."""
     from mcap.writer import Writer
 
     with open(path, "wb") as f:
@@ -335,8 +337,12 @@ def _cosim_like(path, names, sizes):
         w.start()
         sid = w.register_schema("cosim", "ros2msg", b"")
         cid = w.register_channel("/cosim", "cdr", sid, metadata={"signals": json.dumps(names)})
+        for name, blob in (attachments or {}).items():
+            w.add_attachment(0, 0, name, "application/octet-stream", blob)
+        for name, record in (metadata or {}).items():
+            w.add_metadata(name, record)
         for i, n in enumerate(sizes):
-            w.add_message(cid, log_time=i * 1000, data=bytes(n), publish_time=i * 1000)
+            w.add_message(cid, log_time=i * 1000, data=data(i) if data else bytes(n), publish_time=i * 1000)
         w.finish()
     return path
 
@@ -848,7 +854,6 @@ def test_numerical_trouble_is_one_line_not_warnings(tmp_path, built_fmus):
     one_line(cosim_cli("identify", rig, "--admittance", "b ; b=1e308"), "--admittance 'b ; b=1e308'",
              "expected a finite, nonzero admittance")
     num, den = [0.0], [1.0]
-    import numpy as np
     for i in range(8):
         w = 1.0 + 0.37 * i
         a, b = [1, 1.2 * w, w * w], [1, 1.2 * w, 4 * w * w]
@@ -877,3 +882,90 @@ def test_critical_speed_stopped_by_sigterm_ends_as_interrupted(tmp_path, built_f
     _, err = p.communicate(timeout=120)
     assert p.returncode == 143 and "Traceback" not in err and "leaked" not in err, (p.returncode, err)
     assert err.strip().splitlines()[-1] == "cosim: critical speed: interrupted by SIGTERM" or workers == "1", err
+
+
+def test_a_log_with_crafted_metadata_or_many_names_is_read(tmp_path):
+    """cosim.fmus '[1,2]', a modelDescription attachment that is no XML and a wall time 'abc' were
+    tracebacks in metrics, plot and report; a channel naming 1e5 signals with one twice took minutes."""
+    import struct as st
+    import time
+
+    odd = _cosim_like(tmp_path / "odd.mcap", ["body.z"], [20] * 50,
+                      metadata={"cosim": {"fmus": "[1, 2]"}, "run": {"wall_time_s": "abc"}},
+                      attachments={"fmu/cosim_mass/modelDescription.xml": b"<not xml"},
+                      data=lambda i: b"\x00\x01\x00\x00" + st.pack("<dd", i * 1e-3, (i % 7) * 0.1))
+    for args in (("metrics", odd, "--metrics", "rms:body.z"), ("plot", odd, "--signals", "body.z", "-o", tmp_path / "p.png"),
+                 ("report", odd, "-o", tmp_path / "r.html")):
+        r = cosim_cli(*args)
+        assert r.returncode == 0 and "Traceback" not in r.stderr, (args[0], r.stderr)
+    names = [f"a{i}.x" for i in range(100_000)] + ["a99999.x"]
+    many = _cosim_like(tmp_path / "many.mcap", names, [28])
+    start = time.monotonic()
+    one_line(cosim_cli("review", many), "not a cosim log", "'a99999.x' twice")
+    assert time.monotonic() - start < 30
+
+
+# -- an eighth audit: sizes inside parameters, studies and logs ------------------------------------
+
+def test_sizes_of_schedules_profiles_systems_and_study_settings(tmp_path, built_fmus):
+    """A 1e6-item circuit schedule made each step 63 ms, 2001 instances took 37 s to plan, a batch's
+    critical-speed points of 5e8 and a metric's 1e9 iterations ran out of memory or for ever."""
+    one_line(cosim_cli("run", ORCH / "rig_mechatronic_2hz.json", "--stop-time", "0.001", "--set",
+                       "strut.schedule=" + ",".join(["0:1"] * 1001), "-o", tmp_path / "s.mcap"),
+             "more than the 1000 items")
+    many = tmp_path / "many.json"
+    many.write_text(json.dumps({"instances": {f"m{i}": {"fmu": "mass"} for i in range(1001)}, "connections": [],
+                                "stop_time": 0.01, "step_size": 0.001}))
+    one_line(cosim_cli("run", many, "-o", tmp_path / "m.mcap"), "1001 of them, more than the 1000")
+    cs = tmp_path / "cs.json"
+    cs.write_text(json.dumps({"orchestration": str(ORCH / "restrained_wheelset.json"),
+                              "critical_speed": {"min": 40, "max": 120, "points": 500_000_000}}))
+    one_line(cosim_cli("batch", cs, "--dry-run"), "critical_speed.points", "at most 1000")
+    m = tmp_path / "m.json"
+    m.write_text(json.dumps({"orchestration": str(QUARTER), "grid": {"strut.c": [1000]},
+                             "metrics": [{"name": "fa", "fn": "fit_admittance", "signal": ["strut.top.z.K",
+                                          "strut.top.z.C"], "args": {"iterations": 10**9}}]}))
+    one_line(cosim_cli("batch", m, "--dry-run"), "args.iterations", "at most 100000")
+
+
+def test_a_rig_profile_file_is_read_at_the_speed_of_a_short_one(tmp_path, built_fmus):
+    """np.interp copied the strided columns of the table at every call: 5e6 rows made a step 0.46 s."""
+    import time
+
+    rows = 2_000_000
+    profile = tmp_path / "prof.csv"
+    t = np.arange(rows) * 1e-4
+    np.savetxt(profile, np.column_stack([t, 0.001 * np.sin(t)]), delimiter=",", header="time,x", comments="")
+    start = time.monotonic()
+    r = cosim_cli("run", ORCH / "rig_ballscrew_strut.json", "--stop-time", "0.2", "--set", "rig.profile=file",
+                  "--set", f"rig.file={profile}", "-o", tmp_path / "r.mcap", "-q")
+    assert r.returncode == 0, r.stderr
+    assert time.monotonic() - start < 60  # 400 steps; at 0.2 s a step (the copies) it took over 80 s
+
+
+def test_poles_of_a_long_record_are_found_within_bounded_memory():
+    """critical-speed --stop-time 100 at 5 ms built Hankel matrices of 6700 × 13300 and died in the SVD."""
+    from cosim.review.analysis import poles
+
+    t = np.arange(0.0, 200.0, 0.005)
+    y = np.exp(-0.3 * t) * np.sin(2 * np.pi * 3 * t) + 0.5 * np.exp(-0.1 * t) * np.sin(2 * np.pi * 0.7 * t)
+    p = poles(t, y[:, None])
+    for s in (-0.3 + 2j * np.pi * 3, -0.1 + 2j * np.pi * 0.7):  # the analytic poles of the record
+        assert np.min(np.abs(p - s)) < 1e-3 * abs(s), (s, p[:4])
+
+
+def test_studies_and_plots_refuse_before_writing(tmp_path, log, built_fmus):
+    """batch and optimize left .batch.lock, progress.jsonl, runs/ in cosim's FMU cache before refusing it;
+    --source rail_step=nan was taken; plot --kind frf with a one-sample segment was a ValueError."""
+    from cosim.fmi.build import cached_path
+
+    cache = cached_path("mass").parent
+    one_line(cosim_cli("batch", ORCH / "batch_quarter_car_inerter.json", "-o", cache / "bt"),
+             "where cosim keeps its built FMUs")
+    one_line(cosim_cli("optimize", ORCH / "optimize_quarter_car_inerter.json", "-o", cache / "opt"),
+             "where cosim keeps its built FMUs")
+    assert not (cache / "bt").exists() and not (cache / "opt").exists()
+    one_line(cosim_cli("run", ORCH / "one_wheel_train_B3.json", "--source", "rail_step=nan", "-o",
+                       tmp_path / "b.mcap"), "--source 'rail_step=nan'", "a finite number")
+    one_line(cosim_cli("plot", log, "--signals", "body.top.z.a", "strut.force", "--kind", "frf", "--segment",
+                       "1e-3", "-o", tmp_path / "p.svg"), "--segment 0.001", "from 16 samples")

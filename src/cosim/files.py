@@ -119,9 +119,10 @@ def extract_cache() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "cosim" / "extracted"
 
 
-def check_not_cache(out, flag: str = "-o") -> None:
-    """Refuse a file to write inside cosim's own caches (a built-in FMU, an unzipped one)."""
-    where = Path(os.path.realpath(Path(out).parent))
+def check_not_cache(out, flag: str = "-o", folder: bool = False) -> None:
+    """Refuse a file (``folder``: a folder) to write inside cosim's own caches (the built FMUs, the
+    unzipped ones)."""
+    where = Path(os.path.realpath(Path(out) if folder else Path(out).parent))
     for root, what in ((fmu_cache(), "built FMUs"), (extract_cache(), "unzipped FMUs")):
         real = Path(os.path.realpath(root))
         if where == real or real in where.parents:

@@ -126,6 +126,9 @@ def parse_value(text: str):
         return text
 
 
+MAX_INSTANCES = 1000  # FMU instances of one system (planning grows faster than linearly with them)
+
+
 def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: float | None = None,
          algorithm: str | None = None, extrapolation: int | None = None, sources: list[str] = (),
          speed: float | None = None, raw: dict | None = None, tolerance: float | None = None,
@@ -138,6 +141,9 @@ def load(path, sets: list[str] = (), stop_time: float | None = None, step_size: 
     raw = copy.deepcopy(raw)
     schema.check(raw, "orchestration", path)
 
+    if len(raw["instances"]) > MAX_INSTANCES:
+        raise CosimError(f"{path}: instances: {len(raw['instances'])} of them, more than the {MAX_INSTANCES} a "
+                         f"system may have")
     _apply_overrides(raw, path, sets, sources, stop_time, step_size, algorithm, extrapolation, speed)
     _apply_step_overrides(raw, path, step_size, tolerance, max_step)
     if log_interval is not None:
@@ -206,6 +212,8 @@ def _apply_overrides(raw: dict, path: Path, sets, sources, stop_time, step_size,
             known[name]["value"] = float(value)
         except ValueError:
             raise options.OptionError(options.SOURCES, s, "expected NAME=NUMBER") from None
+        if not math.isfinite(known[name]["value"]):
+            raise options.OptionError(options.SOURCES, s, "expected NAME=NUMBER, a finite number")
     if speed is not None:
         options.SPEED.check(speed)
         if "track" not in raw:

@@ -204,7 +204,9 @@ def _signal_names(metadata: dict, path) -> list[str]:
         raise CosimError(f"{path}: not a cosim log: its {TOPIC} channel does not declare cosim's signal list "
                          f"(an MCAP file written by another program?)")
     if len(set(names)) != len(names):
-        twice = next(n for n in names if names.count(n) > 1)
+        import collections
+
+        twice = next(n for n, k in collections.Counter(names).items() if k > 1)
         raise CosimError(f"{path}: not a cosim log: its {TOPIC} channel names the signal {twice!r} twice")
     return names
 
@@ -421,15 +423,22 @@ def units(metadata: dict, attachments: dict[str, bytes]) -> dict[str, str]:
         fmus = json.loads(metadata.get("cosim", {}).get("fmus", "{}"))
     except ValueError:
         return {}
+    if not isinstance(fmus, dict):
+        return {}  # a log another program wrote, or one edited: no units rather than a traceback
     per_stem = {}
     out = {}
     for inst, info in fmus.items():
+        if not (isinstance(info, dict) and isinstance(info.get("file", ""), str)):
+            continue
         stem = Path(info.get("file", "")).stem
         if stem not in per_stem:
             xml = attachments.get(f"fmu/{stem}/modelDescription.xml")
             table = {}
-            if xml:
-                root = ET.fromstring(xml)
+            try:
+                root = ET.fromstring(xml) if xml else None
+            except ET.ParseError:
+                root = None
+            if root is not None:
                 for v in root.iter("ScalarVariable"):
                     real = v.find("Real")
                     if real is not None and real.get("unit"):

@@ -116,6 +116,21 @@ def _era(Y: np.ndarray, dt: float, rows: int, tol: float, max_order: int = 40):
     return np.log(z.astype(complex)) / dt
 
 
+MAX_ERA_SAMPLES = 4000  # a longer record is decimated first: the Hankel matrices grow with its square
+
+
+def _at_most(t, Y, n: int):
+    """A uniform record (t, Y (N, p)) decimated by a zero-phase FIR anti-alias filter to at most ``n``
+    samples (stages of at most 10×)."""
+    from scipy.signal import decimate
+
+    while len(t) > n:
+        q = min(10, -(-len(t) // n))
+        Y = decimate(Y, q, ftype="fir", axis=0, zero_phase=True)
+        t = t[::q][: len(Y)]
+    return t, Y
+
+
 def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None = None,
           skip: float = 0.25, max_order: int = 40) -> np.ndarray:
     """Oscillatory poles σ + jω [1/s] of a free response, growing or decaying.
@@ -134,6 +149,7 @@ def poles(t, signals, tol: float = 1e-6, f_min: float = 0.2, f_max: float | None
         Y = np.column_stack(cols)
     keep = t >= t[0] + skip * (t[-1] - t[0])
     t, Y = t[keep], Y[keep]
+    t, Y = _at_most(t, Y, MAX_ERA_SAMPLES)
     Y = Y / np.maximum(np.abs(Y).max(axis=0), 1e-300)
     dt = float(np.median(np.diff(t)))
     f_max = 0.3 / dt if f_max is None else f_max

@@ -81,6 +81,12 @@ def figure(runs, patterns=None, kind: str = "time", segment: float | None = None
         raise CosimError(f"plot kind {kind!r}: expected one of {', '.join(KINDS)}")
     plt = _mpl()
     names = _names(runs, patterns)
+    if segment is not None and kind != "time":
+        for label, d, _ in runs:
+            dt = float(np.median(np.diff(d.time))) if d.time.size > 1 else 0.0
+            if not 16 * dt <= segment <= d.time[-1] - d.time[0]:
+                raise CosimError(f"--segment {segment:g}: expected from 16 samples ({16 * dt:g} s) to the "
+                                 f"record's {d.time[-1] - d.time[0]:g} s ({label})")
     if kind == "frf":
         return _frf_figure(plt, runs, names, segment)
     fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.6 * len(names) + 0.6), squeeze=False,

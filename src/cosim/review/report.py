@@ -46,9 +46,13 @@ def _meta_rows(label, d) -> list:
         except ValueError:
             return cosim.get(key)
 
-    alg = get("algorithm") or {}
-    track = get("track") or {}
+    alg, track, versions = (v if isinstance(v, dict) else {} for v in (get("algorithm"), get("track"),
+                                                                       get("versions")))
     run = d.metadata.get("run", {})
+    try:
+        wall = f"{float(run['wall_time_s']):.3g} s"
+    except (KeyError, TypeError, ValueError):
+        wall = "–"
     t = d.time
     return [["run", label], ["description", cosim.get("description", "")],
             ["orchestration", cosim.get("orchestration", "")],
@@ -57,8 +61,8 @@ def _meta_rows(label, d) -> list:
             ["track", f"{track.get('file', '')} at {track.get('speed', '')} m/s" if track else "–"],
             ["messages", f"{t.size}, t = {t[0]:g}–{t[-1]:g} s" if t.size else "0"],
             ["complete", "yes" if d.complete else f"no ({d.status.reason if d.status else 'truncated log'})"],
-            ["wall time", f"{float(run['wall_time_s']):.3g} s" if "wall_time_s" in run else "–"],
-            ["versions", ", ".join(f"{k} {v}" for k, v in (get("versions") or {}).items())]]
+            ["wall time", wall],
+            ["versions", ", ".join(f"{k} {v}" for k, v in versions.items())]]
 
 
 def report(paths, out, signals=None, metric_specs=None, title: str | None = None) -> Path:

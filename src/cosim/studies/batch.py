@@ -354,6 +354,9 @@ def _critical_speed_spec(spec: dict, where: str) -> dict | None:
     return check_critical_speed(spec["critical_speed"], f"{where}: critical_speed")
 
 
+CRITICAL_SPEED_MAX = {"points": 1000, "workers": 64, "bracket": 1.0, "tolerance": 1.0, "stop_time": 1e4}
+
+
 def check_critical_speed(cs, where: str) -> dict:
     """The settings of a critical-speed search in a study file (keys :data:`CRITICAL_SPEED_KEYS`)."""
     if not isinstance(cs, dict):
@@ -370,6 +373,8 @@ def check_critical_speed(cs, where: str) -> dict:
         v = cs.get(k)
         if v is not None and (isinstance(v, bool) or not isinstance(v, types) or v <= 0):
             raise CosimError(f"{where}.{k}: expected a positive {'integer' if types is int else 'number'}, got {v!r}")
+        if v is not None and v > CRITICAL_SPEED_MAX.get(k, math.inf):
+            raise CosimError(f"{where}.{k}: expected at most {CRITICAL_SPEED_MAX[k]:g}, got {v!r}")
     return dict(cs)
 
 

@@ -27,6 +27,7 @@ from cosim.errors import CosimError, shown
 from cosim import schema
 
 KEYS = {"name", "fn", "signal", "window", "args"}
+MAX_COUNT_ARG = 100_000  # an integer argument of an analysis function (iterations, an order, samples)
 
 
 def available() -> list[str]:
@@ -68,6 +69,9 @@ def check(spec, where: str) -> dict:
             if k not in takes:
                 raise CosimError(f"{where}.args: {spec['fn']} takes no argument {shown(k)}; it takes "
                                  f"{', '.join(takes)}")
+    for k, v in spec.get("args", {}).items():  # counts (iterations, orders, samples) are bounded
+        if isinstance(v, int) and not isinstance(v, bool) and abs(v) > MAX_COUNT_ARG:
+            raise CosimError(f"{where}.args.{k}: expected an integer of at most {MAX_COUNT_ARG}, got {v}")
     return spec
 
 

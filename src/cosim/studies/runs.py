@@ -23,7 +23,7 @@ import cosim
 from cosim.fmi import build as fmubuild
 from cosim import orchestration as _orch
 from cosim.errors import CosimError
-from cosim.files import MAX_SPEC, named_by_orchestration, parse_json, read_text, same_file
+from cosim.files import MAX_SPEC, check_not_cache, named_by_orchestration, parse_json, read_text, same_file
 from cosim import options, schema
 from cosim.execution import algorithms
 
@@ -32,6 +32,7 @@ TOP_LEVEL = tuple(k for k in schema.schema("orchestration")["properties"] if k n
                                                                                         "connections"))
 TRACK_KEYS = {"kind", "class", "G", "ds", "n_min", "n_max", "waviness", "seed"}
 _file_hashes: dict[Path, str] = {}
+_source_keys: dict[tuple[str, str], str] = {}  # (built-in FMU, its sources folder) -> source_key
 
 
 @dataclass
@@ -150,6 +151,14 @@ def set_string(key: str, value) -> str:
     return f"{key}={value}"
 
 
+def _source_key(name: str) -> str:
+    """fmubuild.source_key, once per process and sources folder (it reads every kernel file)."""
+    key = (name, str(fmubuild.sources_dir()))
+    if key not in _source_keys:
+        _source_keys[key] = fmubuild.source_key(name)
+    return _source_keys[key]
+
+
 def _file_hash(path: Path) -> str:
     path = Path(path)
     if path not in _file_hashes:
@@ -173,7 +182,7 @@ def run_key(raw: dict, sets: list[str], track: dict | None) -> str:
         if ref.endswith(".fmu"):
             spec["fmu"] = fmus[name] = _file_hash(ref)
         else:
-            fmus[name] = fmubuild.source_key(ref) if ref in fmubuild.BUILTINS else ref
+            fmus[name] = _source_key(ref) if ref in fmubuild.BUILTINS else ref
     text = json.dumps({"format": 1, "cosim": cosim.__version__, "orchestration": hashed, "sets": sorted(sets),
                        "track_generator": track, "fmus": fmus}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -241,6 +250,7 @@ def check_output_folder(out: Path, inputs, owned: tuple[str, ...], marks: tuple[
     ``inputs`` may be a file the study writes there (``owned``: its names, folders included)."""
     if out.exists() and not out.is_dir():
         raise CosimError(f"-o {out}: is a file; expected the {what}'s output folder (made if missing)")
+    check_not_cache(out, folder=True)
     if out.is_dir() and not all((out / m).exists() for m in marks) and \
             any(f.name != ".batch.lock" for f in out.iterdir()):
         raise CosimError(f"-o {out}: holds files but not the {' and '.join(marks)} of a {what}, so it is not a "
