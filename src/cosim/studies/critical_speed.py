@@ -216,11 +216,11 @@ def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0
     if not signals:
         signals = [f"{n}.cog.{c}.x" for n, spec in orch.instances.items() if spec["fmu"] == "wheelset"
                    for c in ("y", "yaw")]
-    for signal in signals:
-        inst, var = signal.split(".", 1) if "." in signal else (signal, "")
+    for watched in signals:
+        inst, var = watched.split(".", 1) if "." in watched else (watched, "")
         if inst not in orch.fmus or var not in orch.fmus[inst].variables or \
                 orch.fmus[inst].variables[var].causality != "output":
-            raise CosimError(f"critical speed: --signal {signal!r} is not an output of the orchestration")
+            raise CosimError(f"critical speed: --signal {watched!r} is not an output of the orchestration")
     all_sets = [*sets, disturbance]
     trials: list[Trial] = []
     pool = _pool(workers)
