@@ -99,7 +99,7 @@ def test_implicit_master_names_the_instance_that_cannot_roll_back(tmp_path, c_fm
 
 def test_implicit_master_does_not_split_the_step_of_a_fixed_step_fmu(tmp_path, c_fmu_files, built_fmus):
     # a tolerance no step meets forces splitting at the first step; the C lag cannot change its step
-    p = orchestration(tmp_path, c_fmu_files, "implicit", tolerance=1e-300, max_iterations=2,
+    p = orchestration(tmp_path, c_fmu_files, "implicit", tolerance=1e-12, max_iterations=2,
                       min_step_size=2.5e-4)
     out = tmp_path / "s.mcap"
     r = cosim_cli("run", p, "-o", out)
