@@ -969,3 +969,101 @@ def test_studies_and_plots_refuse_before_writing(tmp_path, log, built_fmus):
                        tmp_path / "b.mcap"), "--source 'rail_step=nan'", "a finite number")
     one_line(cosim_cli("plot", log, "--signals", "body.top.z.a", "strut.force", "--kind", "frf", "--segment",
                        "1e-3", "-o", tmp_path / "p.svg"), "--segment 0.001", "from 16 samples")
+
+
+# -- a ninth audit: counts of patterns, logs, terms, metrics and columns ---------------------------
+
+def test_patterns_terms_metrics_and_columns_are_counted_before_use(tmp_path, log, built_fmus):
+    """300 000 globs in log.signals and 100 000 --signals hung in the matching; a connection summing 1e6
+    terms was accepted; 200 000 batch metrics took 64 s and 1.25 GB; a track header of 2e6 columns hung
+    in the check for repeated names."""
+    one_line(cosim_cli("export", log, "--csv", tmp_path / "x.csv", "--signals",
+                       *[f"x{i}.*" for i in range(1001)]), "--signals", "at most 1000 patterns")
+    assert not (tmp_path / "x.csv").exists()
+    raw = json.loads(QUARTER.read_text())
+    raw["track"]["file"] = str(ORCH / raw["track"]["file"])
+    wide = dict(raw, log={"signals": [f"body.x{i}*" for i in range(1001)]})
+    (tmp_path / "s.json").write_text(json.dumps(wide))
+    one_line(cosim_cli("run", tmp_path / "s.json", "-o", tmp_path / "s.mcap"), "log.signals",
+             "at most 1,000 items, got 1,001")
+    summed = json.loads(json.dumps(raw))
+    summed["connections"][0]["from"] = [summed["connections"][0]["from"]] * 1001
+    (tmp_path / "f.json").write_text(json.dumps(summed))
+    one_line(cosim_cli("run", tmp_path / "f.json", "-o", tmp_path / "f.mcap"), "connections[0].from",
+             "at most 1,000 items")
+    batch = {"orchestration": str(QUARTER), "grid": {"strut.c": [1000]},
+             "metrics": [{"name": f"m{i}", "fn": "rms", "signal": "body.top.z.a"} for i in range(1001)]}
+    (tmp_path / "b.json").write_text(json.dumps(batch))
+    one_line(cosim_cli("batch", tmp_path / "b.json", "--dry-run"), "metrics", "at most 1,000 items")
+    track = tmp_path / "wide.csv"
+    n = 2_000_000
+    track.write_text("distance [m]," + ",".join(f"c{i} [m]" for i in range(n)) + "\n"
+                     + ",".join(["0"] * (n + 1)) + "\n" + ",".join(["1"] * (n + 1)) + "\n")
+    (tmp_path / "t.json").write_text(json.dumps(dict(raw, track=dict(raw["track"], file=str(track)))))
+    one_line(cosim_cli("run", tmp_path / "t.json", "-o", tmp_path / "t.mcap"), "wide.csv", "2000001 columns",
+             "at most 1000")
+
+
+def test_one_selection_of_exact_names_and_globs_is_the_patterns_rule():
+    """patterns.select (one pass, a regex of the globs) selects what matches() selects, name by name."""
+    from cosim.patterns import matches, select
+
+    names = ["body.top.z.a", "body.top.z.v", "s.y[2]", "s.y[10]", "s.y2", "wheel.x", "a.b*c", "A.top.z.a"]
+    pattern_sets = [["body.*"], ["s.y[2]"], ["s.y[12]"], ["*.z.a", "wheel.x"], ["a.b*c"], ["?.top.*"],
+                    ["s.y[!2]*"], ["nothing"], ["*"]]
+    for pats in pattern_sets:
+        assert select(names, pats) == [n for n in names if any(matches(n, p) for p in pats)], pats
+
+
+def test_logs_read_together_are_counted_and_metrics_go_one_log_at_a_time(tmp_path, log, built_fmus,
+                                                                        monkeypatch):
+    """compare, plot and report of 8000 logs took GBs and ended in a MemoryError told as a damaged chunk;
+    metrics held every log at once."""
+    from cosim.logs import records
+    from cosim.review.plot import MAX_OVERLAID
+    from cosim.review.tables import MAX_COMPARED
+
+    many = []
+    for i in range(MAX_COMPARED + 1):
+        os.link(log, tmp_path / f"l{i}.mcap")
+        many.append(tmp_path / f"l{i}.mcap")
+    one_line(cosim_cli("compare", *many), f"{MAX_COMPARED + 1} logs given", f"at most {MAX_COMPARED}")
+    one_line(cosim_cli("plot", *many[:MAX_OVERLAID + 1], "--signals", "body.top.z.a", "-o", tmp_path / "p.png"),
+             f"at most {MAX_OVERLAID} are plotted together")
+    one_line(cosim_cli("report", *many[:MAX_OVERLAID + 1], "-o", tmp_path / "r.html"), "plotted together")
+    assert not (tmp_path / "p.png").exists() and not (tmp_path / "r.html").exists()
+    r = cosim_cli("metrics", *many[:3], "--metrics", "rms:body.top.z.a", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    from cosim.logs import read
+
+    a = read(log, signals=["body.top.z.a"])["body.top.z.a"]
+    assert [row["run"] for row in rows] == [str(p) for p in many[:3]]
+    assert all(row["value"] == pytest.approx(float(np.sqrt(np.mean(a ** 2))), rel=1e-9) for row in rows)
+
+    def no_memory(chunk):
+        raise MemoryError
+
+    monkeypatch.setattr(records, "_decompress", no_memory)
+    with pytest.raises(MemoryError):  # the machine's limit, not a damaged file
+        records.chunk_data(object(), 0)
+
+
+def test_a_plot_has_at_most_a_hundred_panels():
+    from cosim.logs.reader import LogData
+    from cosim.review import plot
+
+    t = np.linspace(0.0, 1.0, 50)
+    d = LogData(t, {f"s{i}.x": np.sin(t + i) for i in range(plot.MAX_PANELS + 1)})
+    with pytest.raises(plot.CosimError, match=f"{plot.MAX_PANELS + 1} signals match; a plot shows at most"):
+        plot.figure([("run", d, {})], ["s*"])
+
+
+def test_vehicle_checks_what_it_writes_and_its_track(tmp_path):
+    """--conicity 1e300 --speed 1e-300 wrote a stop_time of 5e303 no run accepts; --track /dev/zero
+    was found only by the run."""
+    one_line(cosim_cli("vehicle", "four-axle", "--conicity", "1e300", "--speed", "1e-300", "-o",
+                       tmp_path / "v.json"), "stop_time", "<= 1e+09")
+    one_line(cosim_cli("vehicle", "train", "--track", "/dev/zero", "-o", tmp_path / "v.json"), "/dev/zero",
+             "not a regular file")
+    assert not (tmp_path / "v.json").exists()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import json
 import math
 import sys
@@ -132,6 +133,9 @@ def _cmd_track(args) -> int:
 
 
 def _cmd_vehicle(args) -> int:
+    from cosim import schema
+    from cosim.files import check_target
+    from cosim.tracks import track as tracks
     from cosim.vehicles import rail as vehicles
 
     if args.kind == "train":
@@ -153,6 +157,10 @@ def _cmd_vehicle(args) -> int:
     if getattr(args, "track", None):  # named relative to the output: the run reads it from there
         ref = Path(args.track)
         inputs.append((ref if ref.is_absolute() else Path(args.output).parent / ref, "the --track file"))
+    check_target(args.output, inputs, "orchestration")
+    if getattr(args, "track", None):
+        tracks.read(inputs[-1][0])  # a track the run could not read is said now, not at the run
+    schema.check(orch, "orchestration", f"cosim vehicle {args.kind} (from its options)")
     out = write_text(args.output, json.dumps(orch, indent=2) + "\n", inputs, "orchestration")
     print(f"wrote {out}: {len(orch['instances'])} FMU instances, {len(orch['connections'])} connections")
     return 0
@@ -287,11 +295,19 @@ def _cmd_export(args) -> int:
     return 0
 
 
-def _cmd_metrics(args) -> int:
+def _metric_rows(logs, specs) -> list[dict]:
+    """The metric table of the logs, read one at a time."""
+    from cosim.logs.reader import check_count
     from cosim.review import logmetrics, plot
+    check_count(logs, logmetrics.MAX_TABLED, "tabled together")
+    logs_, units = itertools.tee((d, u) for _, d, u in plot.iter_runs(logs, logmetrics.needed_signals(specs)))
+    return logmetrics.table((d for d, _ in logs_), specs, (u for _, u in units))  # in step: one log held
 
-    runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
-    rows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
+
+def _cmd_metrics(args) -> int:
+    from cosim.review import logmetrics
+
+    rows = _metric_rows(args.logs, args.metrics)
     for r in rows:
         r["run"] = str(args.logs[r["run"]])
     print(logmetrics.format_table(rows, "json" if args.json else "csv" if args.csv
@@ -345,10 +361,9 @@ def _cmd_compare(args) -> int:
     if not args.metrics:
         print(review.format_compare(rows, style))
         return 0
-    from cosim.review import logmetrics, plot
+    from cosim.review import logmetrics
 
-    runs = plot.load_runs(args.logs, logmetrics.needed_signals(args.metrics))
-    mrows = logmetrics.table([d for _, d, _ in runs], args.metrics, [u for _, _, u in runs])
+    mrows = _metric_rows(args.logs, args.metrics)
     for r in mrows:
         r["run"] = str(args.logs[r["run"]])
     if style == "json":
@@ -827,6 +842,10 @@ def main(argv=None) -> int:
         return 2
     except OSError as e:
         print(_os_error_line(e), file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("cosim: error: out of memory: the machine could not give this command the memory it needed "
+              "(fewer or shorter logs, a log interval, or a machine with more memory)", file=sys.stderr)
         return 2
     except Exception:  # noqa: BLE001 - anything else is cosim's own bug: say so under the traceback
         import traceback

@@ -6,10 +6,29 @@ class, so ``"s.y[2]"`` would not select the signal of that name without the exac
 from __future__ import annotations
 
 import fnmatch
+import re
+
+MAX_PATTERNS = 1000  # patterns one selection may have (each is tried against every name)
 
 
 def matches(name: str, pattern: str) -> bool:
     return name == pattern or fnmatch.fnmatchcase(name, pattern)
+
+
+def select(names, patterns, where: str = "--signals") -> list[str]:
+    """The names (in their order) that match any of ``patterns``; at most :data:`MAX_PATTERNS`
+    patterns (one line naming ``where`` otherwise).  Exact names are looked up, the globs tried as
+    one regular expression, so the cost is one pass over the names."""
+    from cosim.errors import CosimError
+
+    patterns = list(patterns)
+    if len(patterns) > MAX_PATTERNS:
+        raise CosimError(f"{where}: expected at most {MAX_PATTERNS} patterns, got {len(patterns)}; "
+                         f"a glob such as 'body.*' selects many signals at once")
+    exact = set(patterns)
+    globs = [p for p in patterns if any(c in p for c in "*?[")]
+    rx = re.compile("|".join(fnmatch.translate(p) for p in globs)) if globs else None
+    return [n for n in names if n in exact or (rx is not None and rx.match(n))]
 
 
 def near(pattern: str, names, n: int = 4) -> str:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.logs.writer import TOPIC
-from cosim.patterns import matches
+from cosim.patterns import select
 
 
 class IncompleteLogWarning(UserWarning):
@@ -77,7 +77,7 @@ class LogData:
 def _select(names: list[str], signals) -> list[str]:
     if signals is None:
         return list(names)
-    return [s for s in names if any(matches(s, p) for p in signals)]
+    return select(names, signals)
 
 
 def _row_dtype(names: list[str], keep: list[str]) -> np.dtype:
@@ -466,6 +466,15 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
     cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
     return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete,
                    log.status)
+
+
+def check_count(paths, most: int, what: str) -> None:
+    """At most ``most`` logs read together (``what``: how, for the line said otherwise)."""
+    from cosim.errors import CosimError
+
+    if len(paths) > most:
+        raise CosimError(f"{len(paths)} logs given; at most {most} are {what} (split them, or compare "
+                         f"a batch's runs with its summary CSV)")
 
 
 def check_window(path, t_range) -> None:

@@ -73,6 +73,8 @@ def chunk_data(chunk: Chunk, offset: int) -> bytes:
     """The uncompressed records of a chunk, its CRC verified (raises :class:`DamagedChunk`)."""
     try:
         data = _decompress(chunk)
+    except MemoryError:  # the machine's limit, not the file's damage
+        raise
     except Exception:  # noqa: BLE001 - lz4/zstd raise their own types for corrupt frames
         raise DamagedChunk(offset) from None
     if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc):

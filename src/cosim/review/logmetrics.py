@@ -3,6 +3,7 @@ set for a log, and the side-by-side table over several runs.  The numbers come f
 :mod:`cosim.review.metrics`; this module only finds the signals, the sample rate and the units."""
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import dataclass
@@ -186,26 +187,38 @@ def _track_speed(data) -> float | None:
         return None
 
 
+MAX_TABLED = 10_000  # logs of one metric table (read one at a time: the rows are what grows)
+
+
 def table(logs, specs_text=None, units: list[dict] | None = None) -> list[dict]:
     """Metrics side by side: one row per metric and run, with the change [%] against the first run.
-    ``logs``: LogData objects; ``specs_text``: metric specs (default :func:`default_specs` of the
-    first log)."""
-    specs = [parse(s) for s in specs_text] if specs_text else default_specs(logs[0].signals)
-    rows = []
-    for spec in specs:
-        base = None
-        for k, lg in enumerate(logs):
+    ``logs``: LogData objects, any iterable (each is evaluated and let go before the next is taken,
+    so a generator of logs holds one at a time); ``specs_text``: metric specs (default
+    :func:`default_specs` of the first log)."""
+    # per spec: its rows, one per log so far (None for a default left out); a mistaken spec is
+    # said before any log is read
+    columns = [(parse(s), []) for s in specs_text] if specs_text else None
+    for lg, u in zip(logs, units if units is not None else itertools.repeat(None)):
+        if columns is None:
+            columns = [(s, []) for s in default_specs(lg.signals)]
+        for i, (spec, got) in enumerate(columns):
+            if got is None:
+                continue
             try:
-                r = evaluate(spec, lg, units[k] if units else None)
+                got.append(evaluate(spec, lg, u))
             except CosimError as e:
                 if specs_text:  # asked for: an error; a default that does not apply to this log: said, left out
                     raise
                 import warnings
 
                 warnings.warn(f"default metric left out: {e}", stacklevel=2)
-                rows = [x for x in rows if x["metric"] != spec.name or x["signals"] != ",".join(spec.signals)]
-                break
-            base = r["value"] if k == 0 else base
+                columns[i] = (spec, None)
+    rows = []
+    for _, got in columns or ():
+        if not got:
+            continue
+        base = got[0]["value"]
+        for k, r in enumerate(got):
             r["run"] = k
             r["change_pct"] = 100.0 * (r["value"] - base) / base if base else float("nan")
             rows.append(r)

@@ -3,6 +3,7 @@ responses, with units from the logs' modelDescriptions, one line per run and a l
 from __future__ import annotations
 
 import io
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -11,10 +12,12 @@ from cosim.review import analysis, metrics
 from cosim.errors import CosimError
 from cosim.files import check_target, writing
 from cosim.logs import read, units
-from cosim.logs.reader import check_window
+from cosim.logs.reader import check_count, check_window
 from cosim.patterns import matches
 
 KINDS = ("time", "psd", "frf")
+MAX_OVERLAID = 100  # logs drawn in one plot or report (each is held in memory; beyond, no legend reads)
+MAX_PANELS = 100  # signals of one figure, a panel each (a taller image is beyond what a PNG viewer shows)
 F_LOWEST = 0.5  # [Hz] the lowest mode a PSD must resolve by default (a car body's bounce is about 1 Hz)
 FLOOR = 1e-8  # PSD axes end this far below the peak (80 dB), not at the numerical floor
 NO_CONTENT = 1e-6  # an FRF is not drawn where the input's auto-spectrum is below this share of its peak
@@ -34,14 +37,20 @@ def _mpl():
 def load_runs(paths, patterns=None, t_range=None):
     """Read the logs (only the signals matching ``patterns``); returns [(label, LogData, units)].
     Labels are the file stems, made unique with the parent folder when two stems agree."""
-    runs = []
-    stems = [Path(p).stem for p in paths]
-    for p, stem in zip(paths, stems):
-        label = stem if stems.count(stem) == 1 else f"{Path(p).parent.name}/{stem}"
+    check_count(paths, MAX_OVERLAID, "plotted together")
+    return list(iter_runs(paths, patterns, t_range))
+
+
+def iter_runs(paths, patterns=None, t_range=None):
+    """:func:`load_runs` one log at a time: (label, LogData, units) for each path, each read when
+    it is asked for."""
+    stems = Counter(Path(p).stem for p in paths)
+    for p in paths:
+        stem = Path(p).stem
+        label = stem if stems[stem] == 1 else f"{Path(p).parent.name}/{stem}"
         check_window(p, t_range)
         d = read(p, signals=patterns, t_range=t_range, attachments=True)
-        runs.append((label, d, units(d.metadata, d.attachments)))
-    return runs
+        yield label, d, units(d.metadata, d.attachments)
 
 
 def _names(runs, patterns) -> list[str]:
@@ -51,6 +60,9 @@ def _names(runs, patterns) -> list[str]:
         names = list(dict.fromkeys(names))
     if not names:
         raise CosimError(f"no signal matches {' '.join(patterns or ['*'])} in every log")
+    if len(names) > MAX_PANELS:
+        raise CosimError(f"--signals {' '.join(patterns or ['*'])[:80]}: {len(names)} signals match; a plot shows "
+                         f"at most {MAX_PANELS}, one panel each (narrow the patterns, or plot in parts)")
     return names
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from cosim.review import analysis
 from cosim.errors import CosimError, shown
 from cosim.logs import read, stream, time_span
+from cosim.logs.reader import check_count
 from cosim.patterns import matches, near
 
 
@@ -64,6 +65,7 @@ def _num(v) -> str:
     return f"{v:12.5g}" if v is not None and np.isfinite(v) else f"{'–':>12s}"
 
 
+MAX_COMPARED = 256  # logs of one comparison, streamed together (each holds a chunk, ~2 MB at most)
 MIN_MODE_POINTS = 20  # logged points the identification of modes needs
 
 
@@ -135,6 +137,8 @@ def compare(paths, signals=None, reference: int = 0, chunk_messages: int = 65536
     reference run and the change of the RMS against it [%].  The logs are streamed together
     in batches and only the compared signals are decoded, so memory does not grow with the
     logs' length (``chunk_messages`` per batch).  Returns (rows, names)."""
+    check_count(paths, MAX_COMPARED, "compared together")
+    chunk_messages = max(1024, chunk_messages // len(paths))  # the batches of all logs, not each, bounded
     heads = [stream(p, signals=signals) for p in paths]
     common = [n for n in heads[0].keep if all(n in h.keep for h in heads[1:])]
     if not common:

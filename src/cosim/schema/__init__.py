@@ -20,6 +20,7 @@ from cosim.errors import CosimError, clip, shown
 
 SCHEMAS = ("orchestration", "batch", "optimize", "study")
 _URI = "https://cosim.invalid/schema/"
+_COUNTS = {"maxItems": "items", "maxProperties": "keys"}
 _BOUNDS = {"exclusiveMinimum": ">", "minimum": ">=", "maximum": "<=", "exclusiveMaximum": "<"}
 
 
@@ -76,6 +77,8 @@ def message(err: jsonschema.ValidationError) -> str:
         return f"{where}: expected a number {_BOUNDS[err.validator]} {err.validator_value:g}, got {shown(err.instance)}"
     if err.validator == "enum":
         return f"{where}: {shown(err.instance)} is not one of {', '.join(map(str, err.validator_value))}"
+    if err.validator in _COUNTS and isinstance(err.instance, (list, dict)):
+        return f"{where}: expected at most {err.validator_value:,} {_COUNTS[err.validator]}, got {len(err.instance):,}"
     if err.validator == "maxLength":
         return f"{where}: {shown(err.instance)} is longer than {err.validator_value} characters"
     if err.validator == "pattern":
@@ -96,7 +99,7 @@ def message(err: jsonschema.ValidationError) -> str:
         best = min(branch, key=lambda e: len(e.absolute_path))
         if best.validator == "additionalProperties" and isinstance(best.instance, dict):
             return message(best)
-        return message(best) if best.validator in ("type", "enum", *_BOUNDS) else \
+        return message(best) if best.validator in ("type", "enum", *_BOUNDS, *_COUNTS) else \
             f"{json_path(best.absolute_path)}: {clip(best.message, 160)}"
     if err.validator == "not" and isinstance(err.instance, dict):
         return f"{where}: expected at most one of {', '.join(err.validator_value.get('required', []))}"

@@ -216,6 +216,7 @@ def search(path, v_min: float, v_max: float, points: int = 6, bracket: float = 0
     if not signals:
         signals = [f"{n}.cog.{c}.x" for n, spec in orch.instances.items() if spec["fmu"] == "wheelset"
                    for c in ("y", "yaw")]
+    signals = list(dict.fromkeys(signals))  # each output once: at most the system's outputs
     for watched in signals:
         inst, var = watched.split(".", 1) if "." in watched else (watched, "")
         if inst not in orch.fmus or var not in orch.fmus[inst].variables or \

@@ -46,6 +46,7 @@ def _clip(text: str, n: int = 30) -> str:
     return clip(text, n)
 
 
+MAX_COLUMNS = 1000  # columns of a track file (each is a profile a consumer may read)
 MAX_SAMPLES = 50_000_000  # points of a generated track (400 MB per column)
 
 
@@ -135,6 +136,8 @@ COLUMN_UNITS = {"distance": ("m",), "z": ("m", "mm"), "y": ("m", "mm"), "cl": ("
 def _header(path, header: list[str], row: int):
     """(names, SI units, factors) of a track header ``name [unit],…``; errors name the column by
     number, never echoing the file's text."""
+    if len(header) > MAX_COLUMNS:
+        raise CosimError(f"{path}: row {row}: {len(header)} columns; a track may have at most {MAX_COLUMNS}")
     names, units, factors = [], {}, []
     for j, h in enumerate(header):
         name, bracket, unit = h.partition("[")
@@ -146,7 +149,7 @@ def _header(path, header: list[str], row: int):
         if unit not in allowed:
             raise CosimError(f"{path}: row {row}, column {j + 1} ({_clip(name, 20)!r}): unknown unit; expected "
                              f"one of {', '.join(allowed)}")
-        if name in names:
+        if name in units:
             raise CosimError(f"{path}: row {row}, column {j + 1}: column {_clip(name, 20)!r} appears twice")
         names.append(name)
         factors.append(UNITS[unit])
