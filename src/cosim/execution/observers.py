@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from cosim.execution.grid import log_decimation
+
 
 @dataclass
 class RunStats:
@@ -87,8 +89,6 @@ class LogObserver:
         self.t_end = grid.t1 if grid.adaptive else math.inf  # a run by tolerance logs its stop time
         self.t0 = grid.t0
         if self.interval and not grid.adaptive:  # a run pinned to fixed steps
-            from cosim.execution.grid import log_decimation
-
             self.decimation, self.interval = log_decimation(self.path, self.interval, grid.h), None
 
     def point(self, n: int, t: float, h: float) -> None:
