@@ -371,6 +371,39 @@ def test_reference_fmus_connect_across_fmi_versions_and_roll_back(tmp_path):
     assert np.all(log["g.Int32_output"] == -4) and np.all(log["g.Boolean_output"] == 1.0)
 
 
+@pytest.mark.parametrize("algorithm", ["auto", "jacobi", "gauss-seidel", "implicit"])
+def test_mixed_reference_fmus_by_tolerance_agree_with_a_fine_fixed_step_run(algorithm, tmp_path):
+    """The same chain (FMI 2.0 Dahlquist → FMI 3.0 → FMI 2.0 Feedthrough) by tolerance 1e-3.  Dahlquist
+    integrates with its own fixed Euler step of 0.1 s whatever the communication step, so x is a
+    staircase: (1 - 0.1 k)^n after n of its steps.  At the points the run by tolerance logs, x and both
+    copies equal that staircase and the fine fixed-step run's value there (the latest fine point, 1 ms
+    apart); the jumps do not grind the step down (a jump is a discontinuity, not an error to resolve)."""
+    spec = {"description": "mixed reference FMUs", "instances": {
+        "d": {"fmu": str(REFERENCE / "fmi2" / "Dahlquist.fmu"), "parameters": {"k": 2.0}},
+        "f": {"fmu": str(REFERENCE / "fmi3" / "Feedthrough.fmu")},
+        "g": {"fmu": str(REFERENCE / "fmi2" / "Feedthrough.fmu")}},
+        "connections": [{"from": "d.x", "to": "f.Float64_continuous_input"},
+                        {"from": "f.Float64_continuous_output", "to": "g.Float64_continuous_input"}],
+        "start_time": 0.0, "stop_time": 1.0, "step_size": 0.01, "algorithm": algorithm}
+    p = tmp_path / "mixed.json"
+    p.write_text(json.dumps(spec))
+    fine = read(simulate(p, output=tmp_path / "fine.mcap", step_size=1e-3).log_path)
+    res = simulate(p, output=tmp_path / "tol.mcap", tolerance=1e-3)
+    tol = read(res.log_path)
+    assert tol.time[-1] == pytest.approx(1.0) and np.ptp(np.diff(tol.time)) > 0
+    # Dahlquist takes its step at any communication point within its isClose window (1e-5 s) of k·0.1 s:
+    # points that close to a jump may show either side of it
+    clear = np.abs(tol.time / 0.1 - np.round(tol.time / 0.1)) * 0.1 > 2e-5
+    t = tol.time[clear]
+    assert clear.sum() > 0.8 * clear.size
+    staircase = (1.0 - 0.1 * 2.0) ** np.floor(t / 0.1)  # after Dahlquist's own steps by each time
+    latest_fine = np.searchsorted(fine.time, t + 1e-9, side="right") - 1
+    for s in ("d.x", "f.Float64_continuous_output", "g.Float64_continuous_output"):
+        np.testing.assert_allclose(tol[s][clear], staircase, rtol=1e-12, err_msg=s)
+        np.testing.assert_allclose(tol[s][clear], fine[s][latest_fine], rtol=1e-12, err_msg=s)
+    assert res.stats.steps < 400  # 659 when each of the ten jumps held the step at 13 µs for 50 steps
+
+
 
 def test_an_fmu_without_a_binary_for_this_machine_is_one_line(tmp_path, c3):
     for src, folder in ((c3["lag"], "x86_64-linux"), (REFERENCE / "fmi2" / "Stair.fmu", "linux64")):

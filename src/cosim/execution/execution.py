@@ -20,6 +20,7 @@ from cosim.execution.stepcontrol import PIController
 from cosim.execution.system import BoundSystem, log_index
 
 DIVERGED = 1e100  # a signal beyond this is a run-away, not physics: the run stops like for NaN
+JUMP = 10.0  # a step error this many times the tolerance that does not fall with the step: a discontinuity
 ENDED_BY_FMU = "fmu"  # StopFlag.name when an FMU asked to end the simulation
 
 
@@ -192,6 +193,9 @@ class Execution:
             # a retry whose error did not fall with its step: the error is the history's (the transient a
             # change of h excites), not this step's, and a smaller step would only excite it again
             stuck = retry is not None and retry[0] == t and math.isfinite(err) and err >= 0.5 * retry[1]
+            # ... and far beyond the tolerance: a jump inside the step (an FMU's own solver step or event),
+            # after which the inputs' history starts again, as at a known breakpoint
+            jump = stuck and err > JUMP
             if not err <= 1.0 and hs > h_floor and not stuck:
                 h = ctrl.reject(err, hs)
                 if saved is not None:
@@ -208,8 +212,8 @@ class Execution:
             n += 1
             t = self._landed(t + hs, at)
             system.t = t
-            alg.accept(t, at)
-            if at:
+            alg.accept(t, at or jump)
+            if at or jump:
                 ctrl.reset()
             buf[table.step], buf[table.step_error] = hs, min(err, DIVERGED)  # (inf: judged by the check)
             stats.count_step(hs, err, alg.worst())

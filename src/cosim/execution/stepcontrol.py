@@ -21,6 +21,10 @@ Measured on the 002 cars, three things shape how the step follows that target:
   the algorithm can roll the FMUs back; after it the step does not grow.  A retry whose error
   did not fall by half is accepted: its error is the transient of the change, which a
   smaller step would only excite again (that cascade rejected 429 of 2110 steps on S1).
+  When that error is also over ten times the tolerance, the step holds a jump (an FMU's own
+  fixed solver step, an event): the inputs' history restarts there as at a known breakpoint
+  and the controller forgets its past (the Reference FMUs' Dahlquist, whose state jumps every
+  0.1 s: 659 steps over 1 s before, 261 now).
 * **Hold.**  After a rejection the step does not grow back to the rejected one for 50 steps,
   and grows only when the error after growing (ε·1.5^k) is likely within the tolerance.
   On the 002 S1 car at 100 m/s over 1 s: 1072 steps, 27 rejected.
