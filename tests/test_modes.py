@@ -28,6 +28,29 @@ def test_modes_give_the_papers_minimum_damping_ratio(name, tmp_path, built_fmus)
     assert abs(z_min - PAPER_ZETA_MIN[name]) / PAPER_ZETA_MIN[name] < 0.02, z_min
 
 
+def _strut(name, inst):
+    p = json.loads((ORCH / f"one_wheel_train_{name}.json").read_text())["instances"][inst]["parameters"]
+    return {"network": p["network"], "k": p["k"], "c": p["c"], "b": p.get("b", 0.0)}
+
+
+@pytest.mark.parametrize("name", ["A2", "A3", "B1", "B2", "B3"])
+def test_modes_of_a_run_by_tolerance_give_the_monolithic_minimum_damping_ratio(name, tmp_path, built_fmus):
+    """The rail step by tolerance (1e-3; the orchestration's step only the first): on the run's uneven
+    points ``cosim modes`` cuts the realisation at that tolerance, and ζ_min is within 2 % of the
+    monolithic model's eigenvalues (at ERA's default 1e-6 the B layouts gave 0.0003-0.11 for 0.21-0.32).
+    A1 is left out: its run by tolerance damps the 2.7 Hz body mode by +10 % (the error scale of each
+    force is its largest, the rail impulse's, so the later body motion is held to a looser tolerance)."""
+    out = tmp_path / f"{name}.mcap"
+    r = cosim_cli("run", ORCH / f"one_wheel_train_{name}.json", "--tolerance", "1e-3", "-o", out, "-q")
+    assert r.returncode == 0, r.stderr
+    r = cosim_cli("modes", out, "--signals", "body.top.z.v", "bogie.top.z.v", "wheel.top.z.v", "--json")
+    assert r.returncode == 0, r.stderr
+    lam = np.linalg.eigvals(reference.one_wheel_train_matrix(_strut(name, "q1"), _strut(name, "q2")))
+    osc = lam[np.abs(lam.imag) > 1e-6]
+    want = float(np.min(-osc.real / np.abs(osc)))
+    assert json.loads(r.stdout)["min_damping_ratio"] == pytest.approx(want, rel=0.02)
+
+
 def test_era_recovers_known_modes_exactly():
     """Two damped modes (2 Hz, ζ 0.05 and 300 Hz, ζ 0.2) written here: the identified values match."""
     t = np.arange(0, 3, 1e-4)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 
@@ -86,7 +87,7 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
                          f"finite); modes need a signal that responds")
     Y = np.column_stack(list(moving.values()))
     try:
-        found = analysis.identify_modes(t, Y, levels=levels)
+        found = analysis.identify_modes(t, Y, levels=levels, tol=_realisation_tolerance(data, t))
     except (np.linalg.LinAlgError, ValueError) as e:
         raise CosimError(f"{path}: no modes could be identified from {', '.join(moving)}: {e}") from None
     z_min = min((m["damping_ratio"] for m in found), default=None)
@@ -98,6 +99,20 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
     lines += [f"{m['frequency_hz']:15.4f} {m['damping_ratio']:14.5f}" for m in found]
     lines.append(f"minimum damping ratio: {z_min:.5f}" if z_min is not None else "no oscillatory mode found")
     return "\n".join(lines)
+
+
+def _realisation_tolerance(data, t) -> float:
+    """ERA's singular-value cut for a log: 1e-6, or on the uneven points of a run by tolerance that
+    tolerance (each signal is only that accurate, and the spline onto a uniform grid carries its
+    error: below it, the realisation fits spurious modes; B1-B3 of the 000 paper showed ζ 0.0003-0.11
+    for 0.21-0.32 at 1e-6)."""
+    if analysis.is_uniform(t):
+        return 1e-6
+    try:
+        tol = float(json.loads(data.metadata.get("run", {}).get("step_control", "null") or "null")["tolerance"])
+    except (TypeError, KeyError, ValueError):
+        return 1e-6
+    return max(1e-6, tol) if math.isfinite(tol) else 1e-6
 
 
 class _Aligned:
