@@ -1067,3 +1067,151 @@ def test_vehicle_checks_what_it_writes_and_its_track(tmp_path):
     one_line(cosim_cli("vehicle", "train", "--track", "/dev/zero", "-o", tmp_path / "v.json"), "/dev/zero",
              "not a regular file")
     assert not (tmp_path / "v.json").exists()
+
+
+# -- a tenth audit: dimensions, batch expansion, FMU files, log bombs, field names, times ------------
+
+def test_an_array_with_a_zero_dimension_is_counted_by_each_dimension(tmp_path):
+    """Dimensions 1e9 × 0 made the element count 0, and the first dimension's 1e9 names were built (3.8 GB)."""
+    big = _fmu3(tmp_path / "big.fmu", '<Float64 name="w" valueReference="1" causality="output">'
+                '<Dimension start="1000000000"/><Dimension start="0"/></Float64>')
+    one_line(cosim_cli("layout", big, "-o", tmp_path / "l.json"), "w (1000000000 × 0)", "more than 100000")
+
+
+def test_a_batch_is_bounded_by_the_memory_its_runs_hold(tmp_path, built_fmus):
+    """A sample n of 1000.0 counted as one; 300 sample keys that are no parameters were checked only after
+    10⁶ × 300 values were drawn (7.9 GB); 10⁶ runs of a quarter car (each a copy of the orchestration) did
+    not finish in 300 s; a case's train of 100 000 cars was built."""
+    metric = [{"name": "r", "fn": "rms", "signal": "body.top.z.a"}]
+
+    def batch(name, **spec):
+        (tmp_path / name).write_text(json.dumps({"orchestration": str(QUARTER), "metrics": metric, **spec}))
+        return tmp_path / name
+
+    one_line(cosim_cli("batch", batch("n.json", grid={"strut.k": {"from": 1e4, "to": 2e4, "num": 10000}},
+                                      sample={"method": "random", "n": 1000.0, "bounds": {"strut.c": [1, 2]}}),
+                       "--dry-run"), "1e+07 runs is more than the 1e+06")
+    one_line(cosim_cli("batch", batch("k.json", sample={"n": 10, "bounds": {f"k{i}.x": [0, 1] for i in range(300)}}),
+                       "--dry-run"), "k0.x")
+    one_line(cosim_cli("batch", batch("m.json", sample={"n": 1_000_000, "bounds": {"strut.c": [1, 2]}}), "--dry-run"),
+             "1e+06 runs of a 1 kB orchestration", "more than the 1 GiB")
+    one_line(cosim_cli("batch", batch("c.json", cases=[{"name": "t", "vehicle": {"kind": "train", "cars": 100000}}]),
+                       "--dry-run"), "cases[0].vehicle", "from 1 to 40")
+
+
+def test_an_fmu_path_that_is_a_pipe_or_a_device_is_refused(tmp_path, built_fmus):
+    """A FIFO as the FMU hung run, layout and export-ssp; /dev/zero was read until 10.9 GB."""
+    os.mkfifo(tmp_path / "fifo.fmu")
+    (tmp_path / "zero.fmu").symlink_to("/dev/zero")
+    for name in ("fifo", "zero"):
+        spec = tmp_path / f"{name}.json"
+        spec.write_text(json.dumps({"instances": {"a": {"fmu": f"{name}.fmu"}}, "connections": [],
+                                    "stop_time": 1, "step_size": 0.01}))
+        for cmd in (["run", spec, "-o", tmp_path / "x.mcap"], ["layout", spec, "-o", tmp_path / "l.json"],
+                    ["export-ssp", spec, "-o", tmp_path / "x.ssp"]):
+            one_line(cosim_cli(*cmd), f"{name}.fmu: is not a regular file")
+
+
+def test_a_chunk_that_inflates_a_thousandfold_is_a_log_bomb(tmp_path, log):
+    """A 51 kB log of two zstd chunks, each 248 MiB of zeros, took review to 1 GB and export to a 122 MB CSV."""
+    import zlib
+
+    import zstandard
+    from mcap.data_stream import RecordBuilder
+    from mcap.reader import make_reader
+    from mcap.records import Chunk, Header, Message
+
+    with open(log, "rb") as f:
+        summary = make_reader(f).get_summary()
+        meta = [(m.name, dict(m.metadata)) for m in make_reader(f).iter_metadata() if m.name == "cosim"]
+    schema_rec, channel = next(iter(summary.schemas.values())), next(iter(summary.channels.values()))
+    b = RecordBuilder()
+    b.write(b"\x89MCAP0\r\n")
+    Header(profile="ros2", library="x").write(b)
+    for rec in (schema_rec, channel):
+        rec.write(b)
+    from mcap.records import Metadata
+
+    for name, m in meta:
+        Metadata(name=name, metadata=m).write(b)
+    one = RecordBuilder()
+    Message(channel_id=channel.id, sequence=0, log_time=0, publish_time=0,
+            data=b"\0" * (4 + 8 * (1 + len(json.loads(channel.metadata["signals"]))))).write(one)
+    data = one.end() * 20000
+    comp = zstandard.ZstdCompressor(level=19).compress(data)
+    assert len(data) > 1000 * len(comp) and len(data) > 2**20
+    Chunk(compression="zstd", data=comp, message_end_time=0, message_start_time=0,
+          uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(b)
+    bomb = tmp_path / "bomb.mcap"
+    bomb.write_bytes(b.end())
+    for cmd in (["review", bomb], ["export", bomb, "--csv", tmp_path / "b.csv"]):
+        r = cosim_cli(*cmd)  # (a warning first: the file has no summary)
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert "is damaged" in r.stderr and "inflate more than 1000×" in r.stderr
+    assert not (tmp_path / "b.csv").exists()
+
+
+def test_many_signal_names_that_collide_are_named_in_linear_time():
+    """20 000 outputs that all sanitise to 'x' took 39 s (each tried x_2, x_3, … again); the names are
+    those of the first free suffix, as before."""
+    import re
+    import time
+
+    from cosim.logs.writer import ros2msg_schema
+
+    def first_free(name, taken):  # the rule, as the quadratic search had it
+        f = re.sub(r"_+", "_", re.sub(r"[^a-z0-9_]", "_", name.lower())).rstrip("_") or "v"
+        base, k = f, 2
+        while f in taken:
+            f, k = f"{base}_{k}", k + 1
+        taken.add(f)
+        return f
+
+    punct = "!#$%&()*+,"
+    names = ["x" + "".join(punct[int(d)] for d in str(i)) for i in range(20000)]  # all sanitise to 'x'
+    tricky = ["x", "x_2", "x!", "x_2!", "x?", "x_3", "x#", "x_2_2", "x$"]
+    start = time.monotonic()
+    _, fields = ros2msg_schema({"a": names})
+    assert time.monotonic() - start < 10
+    assert len(set(fields["a"].values())) == len(names)
+    _, fields = ros2msg_schema({"a": tricky, "b!": ["y"], "b?": ["y"], "b_2": ["y"]})
+    taken = set()
+    assert [fields["a"][n] for n in tricky] == [first_free(n, taken) for n in tricky]
+    assert list(fields) == ["a", "b!", "b?", "b_2"]
+
+
+def test_log_times_that_are_no_run_are_one_line(tmp_path, built_fmus):
+    """A stop time past 2554 was a struct.error traceback that left a .partial; reversed, equal or NaN
+    times in a crafted log were IndexError / ZeroDivisionError tracebacks in metrics, plot and report."""
+    mass = tmp_path / "mass.json"
+    mass.write_text(json.dumps({"instances": {"m": {"fmu": "mass"}}, "connections": [], "stop_time": 1,
+                                "step_size": 0.01}))
+    one_line(cosim_cli("run", mass, "--stop-time", "2e10", "--step-size", "1e8", "-o", tmp_path / "e.mcap"),
+             "--stop-time 2e+10", "after 2554")
+    assert not list(tmp_path.glob("e.mcap*"))
+    from cosim.logs.reader import _check_times
+
+    for times, word in (([0.0, 2.0, 1.0], "decreasing"), ([1.0, 1.0, 1.0], "all equal"),
+                        ([0.0, np.nan, 1.0], "not finite")):
+        with pytest.raises(Exception, match=word):
+            _check_times("x.mcap", np.array(times))
+    _check_times("x.mcap", np.array([0.0, 0.5, 1.0, 1.0]))  # a stop's point logged twice is a log
+
+
+def test_long_patterns_many_connections_and_undrawable_values_are_one_line(tmp_path, log, built_fmus):
+    """999 patterns of 60 000 characters ran for over 300 s; 10⁵ connections were validated one by one for
+    48 s before their count was checked; values of 1e308 were a matplotlib traceback in report."""
+    one_line(cosim_cli("export", log, "--csv", tmp_path / "x.csv", "--signals", "*a" * 600),
+             "a pattern of 1200 characters", "at most 1000")
+    raw = json.loads(QUARTER.read_text())
+    raw["connections"] = raw["connections"] * 40_000
+    (tmp_path / "c.json").write_text(json.dumps(raw))
+    one_line(cosim_cli("run", tmp_path / "c.json", "-o", tmp_path / "c.mcap"), "connections",
+             f"at most 100,000 items, got {len(raw['connections']):,}")
+    from cosim.logs.reader import LogData
+    from cosim.review import plot
+
+    t = np.linspace(0.0, 1.0, 64)
+    huge = LogData(t, {"body.top.z.a": np.where(np.arange(64) % 2, 1e308, -1e308)})
+    with pytest.raises(plot.CosimError, match="reaches 1e.308, beyond what can be drawn"):
+        plot.figure([("run", huge, {})], ["body.top.z.a"], "psd")

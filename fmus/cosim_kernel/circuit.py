@@ -363,11 +363,11 @@ def parse(text: str, Ra: float, La: float) -> Circuit:
     for item in filter(None, (v.strip() for v in vals.split(","))):
         name, eq, value = item.partition("=")
         if not eq:
-            raise CircuitError(f"circuit {net._q(text)}: expected NAME=VALUE, got {item!r}")
+            raise CircuitError(f"circuit {net._q(text)}: expected NAME=VALUE, got {net._q(item)}")
         try:
             values[name.strip()] = float(value)
         except ValueError:
-            raise CircuitError(f"circuit {net._q(text)}: {name.strip()} = {value.strip()!r} is not a number") from None
+            raise CircuitError(f"circuit {net._q(text)}: {net._q(name.strip(), 24)} = {net._q(value.strip(), 24)} is not a number") from None
     try:
         return from_netlist(expr, values, Ra, La)
     except net.NetworkError as e:

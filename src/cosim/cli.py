@@ -570,7 +570,8 @@ def parser() -> argparse.ArgumentParser:
                                        "four-axle (003), restrained-wheelset")
     w.add_argument("kind", choices=["train", "four-axle", "restrained-wheelset"])
     w.add_argument("-o", "--output", required=True)
-    w.add_argument("--cars", type=_number(int, 1, inclusive=True, high=100), default=1, help="train: number of cars")
+    w.add_argument("--cars", type=_number(int, 1, inclusive=True, high=40), default=1,
+                   help="train: number of cars (23 FMU instances each)")
     w.add_argument("--layout", help="train: S1, S2, MS1 (002 Table 4), S1-T4, S2-T5, MS1-T5, or LAYOUT@Q_LOC "
                                     "items joined by '+' with the paper's Table 3 values (S2@Q_sx, MS1@Q_sy); "
                                     "four-axle: S1, S1_a, S1_b, S2, S3, S4")

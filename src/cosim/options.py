@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,7 @@ class OptionError(CosimError):
         if self.option.kind == "switch":
             return f"{self.option.flag}: {self.problem}"
         flag = "-o" if self.option is OUTPUT else self.option.flag
-        value = self.value if isinstance(self.value, (int, float)) else repr(self.value)
+        value = self.value if isinstance(self.value, (int, float)) else shown(self.value, 60)
         return f"{flag} {value}: {self.problem}"
 
 

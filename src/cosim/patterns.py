@@ -9,6 +9,7 @@ import fnmatch
 import re
 
 MAX_PATTERNS = 1000  # patterns one selection may have (each is tried against every name)
+MAX_PATTERN_LENGTH = 1000  # characters of one pattern (a signal name is far shorter)
 
 
 def matches(name: str, pattern: str) -> bool:
@@ -25,6 +26,9 @@ def select(names, patterns, where: str = "--signals") -> list[str]:
     if len(patterns) > MAX_PATTERNS:
         raise CosimError(f"{where}: expected at most {MAX_PATTERNS} patterns, got {len(patterns)}; "
                          f"a glob such as 'body.*' selects many signals at once")
+    long = next((p for p in patterns if len(p) > MAX_PATTERN_LENGTH), None)
+    if long is not None:
+        raise CosimError(f"{where}: a pattern of {len(long)} characters; expected at most {MAX_PATTERN_LENGTH}")
     exact = set(patterns)
     globs = [p for p in patterns if any(c in p for c in "*?[")]
     rx = re.compile("|".join(fnmatch.translate(p) for p in globs)) if globs else None

@@ -336,6 +336,9 @@ def open_log(orch: _orch.Orchestration, plan: Plan, external, output, epoch: flo
     if epoch_ns + round(orch.start_time * 1e9) < 0:  # MCAP log times are unsigned
         raise _options.OptionError(_options.EPOCH, epoch, f"the run starts at {orch.start_time:g} s, before 1970 "
                                                           f"with this epoch; give a later epoch")
+    if epoch_ns + round(orch.stop_time * 1e9) >= 2**64:  # (the same: unsigned 64-bit ns)
+        raise CosimError(f"--stop-time {orch.stop_time:g} s after the epoch {epoch_ns / 1e9:.0f} s ends after 2554, "
+                         f"beyond an MCAP log's time (unsigned ns since 1970); give a shorter run or earlier --epoch")
     meta["epoch_ns"] = str(epoch_ns)
     view = _live_view(log_groups(plan), *live) if live is not None else None
     try:

@@ -69,6 +69,8 @@ def _check_size(path: Path) -> None:
 
 def _elements(shape: tuple) -> list[str]:
     """Index suffixes of an array's elements, row-major and 1-based: ['[1]', '[2]'] or ['[1,1]', …]."""
+    if 0 in shape:
+        return []
     out = [""]
     for n in shape:
         out = [f"{o},{k}" if o else f"{k}" for o in out for k in range(1, n + 1)]
@@ -122,6 +124,8 @@ class FmuInfo:
         path = Path(path)
         if not path.exists():
             raise CosimError(f"FMU file {path} does not exist")
+        if not (path.is_file() or path.is_dir()):  # a pipe would block, /dev/zero be read for ever
+            raise CosimError(f"{path}: is not a regular file (a device, pipe or socket); expected an FMU")
         _check_size(path)
         try:
             md = read_model_description(str(path))
@@ -184,7 +188,7 @@ def _variables3(path: Path, md) -> tuple[dict[str, Variable], dict[str, list[str
         if v.causality == "independent":
             continue
         count += math.prod(v.shape or ())
-        if count > MAX_ELEMENTS:
+        if count > MAX_ELEMENTS or any(n > MAX_ELEMENTS for n in v.shape or ()):  # (a 0 makes the product 0)
             shape = " × ".join(map(str, v.shape or ())) or "1"
             raise CosimError(f"{path}: {v.name} ({shape}): the FMU's variables and array elements come to more "
                              f"than {MAX_ELEMENTS}; cosim handles each element as a signal")

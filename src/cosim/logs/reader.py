@@ -184,11 +184,13 @@ def log_file(path) -> Path:
 
 def epoch_ns(metadata: dict) -> int:
     """The log's epoch [ns since 1970]: its messages' log time is the epoch plus the simulated time
-    (the message itself holds the exact simulated time).  0 for logs written before epochs."""
+    (the message itself holds the exact simulated time).  0 for logs written before epochs, and for
+    a value that is no MCAP log time (an unsigned 64-bit count of ns)."""
     try:
-        return int(metadata.get("cosim", {}).get("epoch_ns", 0))
+        v = int(metadata.get("cosim", {}).get("epoch_ns", 0))
     except (TypeError, ValueError):
         return 0
+    return v if 0 <= v < 2**64 else 0
 
 
 def _signal_names(metadata: dict, path) -> list[str]:
@@ -266,9 +268,9 @@ def _scan_records(path: Path, attachments: bool):
 def _damaged(path: Path, offset: int):
     from cosim.errors import CosimError
 
-    return CosimError(f"{path}: the chunk at byte {offset} is damaged (its data do not match its declared size "
-                      f"and CRC); "
-                      f"'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
+    from cosim.logs.records import DAMAGE
+
+    return CosimError(f"{path}: the chunk at byte {offset} is damaged ({DAMAGE}); 'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
 
 
 def _messages_indexed(path: Path, start, end):
@@ -464,8 +466,21 @@ def read(path, signals=None, t_range: tuple[float, float] | None = None, attachm
         for s in log.keep:
             cols[s].append(sig[s])
     cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
-    return LogData(cat(times), {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete,
+    t = cat(times)
+    _check_times(path, t)
+    return LogData(t, {s: cat(cols[s]) for s in log.keep}, log.metadata, log.attachments, log.complete,
                    log.status)
+
+
+def _check_times(path, t: np.ndarray) -> None:
+    """A cosim log's times are finite and increase (a stop's point may repeat) over a span > 0."""
+    from cosim.errors import CosimError
+
+    bad = "not finite" if not np.all(np.isfinite(t)) else "decreasing" if np.any(np.diff(t) < 0) else \
+        "all equal" if t.size > 1 and t[-1] == t[0] else None
+    if bad:
+        raise CosimError(f"{path}: its message times are {bad}; not a log cosim wrote (each message is a later "
+                         f"point of the run)")
 
 
 def check_count(paths, most: int, what: str) -> None:

@@ -19,7 +19,7 @@ from mcap.writer import CompressionType, Writer
 from cosim.errors import CosimError
 from cosim.files import check_target
 from cosim.logs.reader import epoch_ns
-from cosim.logs.records import ScanReport, scan
+from cosim.logs.records import DAMAGE, ScanReport, scan
 from cosim.logs.writer import lock
 
 
@@ -135,5 +135,5 @@ def format_result(r: Recovered) -> str:
         lines.append(f"{rep.ending(str(r.source))} (a run that was killed): what followed the last whole "
                      f"chunk is lost")
     for off in rep.damaged:
-        lines.append(f"{r.source}: the chunk at byte {off} is damaged (CRC mismatch) and was left out")
+        lines.append(f"{r.source}: the chunk at byte {off} is damaged ({DAMAGE}) and was left out")
     return "\n".join(lines)

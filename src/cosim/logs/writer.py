@@ -66,23 +66,40 @@ def check_room(path, points: float, signals: int) -> None:
                          f"fewer signals (log.signals), or write it to another disk")
 
 
-def _field(name: str, taken: set) -> str:
+def _field(name: str, taken: dict) -> str:
+    """A message field name for ``name``: lower case, [a-z0-9_], the first free of f, f_2, f_3, …
+    (``taken``: the names given, each with the next suffix to try, so many that collide stay linear)."""
     f = re.sub(r"[^a-z0-9_]", "_", name.lower())
     if not f or not f[0].isalpha():
         f = "v_" + f
     f = re.sub(r"_+", "_", f).rstrip("_") or "v"
-    base, k = f, 2
-    while f in taken:
-        f, k = f"{base}_{k}", k + 1
-    taken.add(f)
+    if f in taken:
+        base, k = f, taken[f]
+        while f"{base}_{k}" in taken:
+            k += 1
+        f, taken[base] = f"{base}_{k}", k + 1
+    taken[f] = 2
     return f
+
+
+def _unique(name: str, taken: dict) -> str:
+    """``name``, or with the fewest X appended that make it new (``taken``: names given → X's tried)."""
+    if name not in taken:
+        taken[name] = 1
+        return name
+    k = taken[name]
+    while name + "X" * k in taken:
+        k += 1
+    taken[name] = k + 1
+    taken[name + "X" * k] = 1
+    return name + "X" * k
 
 
 def message_paths(groups: dict[str, list[str]]) -> dict[str, str]:
     """Each logged signal's path in the message as Foxglove writes it (``body.top.z.a`` ->
     ``/cosim.body.top_z_a``), in the field names :func:`ros2msg_schema` gives."""
     _, fields = ros2msg_schema(groups)
-    taken, out = {"time"}, {}
+    taken, out = {"time": 2}, {}
     for inst, names in groups.items():
         f_inst = _field(inst, taken)
         out.update({f"{inst}.{n}": f"{TOPIC}.{f_inst}.{fields[inst][n]}" for n in names})
@@ -92,15 +109,12 @@ def message_paths(groups: dict[str, list[str]]) -> dict[str, str]:
 def ros2msg_schema(groups: dict[str, list[str]]) -> tuple[str, dict[str, dict[str, str]]]:
     """Schema text for ``{instance: [variables]}`` and the field name of each variable."""
     top, sub, fields = ["float64 time"], [], {}
-    taken_inst, types = {"time"}, set()
+    taken_inst, types = {"time": 2}, {}
     for inst, names in groups.items():
         f_inst = _field(inst, taken_inst)
-        typ = "Instance" + "".join(part.capitalize() for part in f_inst.split("_"))
-        while typ in types:
-            typ += "X"
-        types.add(typ)
+        typ = _unique("Instance" + "".join(part.capitalize() for part in f_inst.split("_")), types)
         top.append(f"{typ} {f_inst}")
-        taken, fields[inst] = set(), {}
+        taken, fields[inst] = {}, {}
         lines = []
         for n in names:
             fields[inst][n] = _field(n, taken)

@@ -17,6 +17,7 @@ from cosim.patterns import matches
 
 KINDS = ("time", "psd", "frf")
 MAX_OVERLAID = 100  # logs drawn in one plot or report (each is held in memory; beyond, no legend reads)
+MAX_DRAWN = 1e150  # |value| of a drawn signal (its square, in a PSD, must stay a double)
 MAX_PANELS = 100  # signals of one figure, a panel each (a taller image is beyond what a PNG viewer shows)
 F_LOWEST = 0.5  # [Hz] the lowest mode a PSD must resolve by default (a car body's bounce is about 1 Hz)
 FLOOR = 1e-8  # PSD axes end this far below the peak (80 dB), not at the numerical floor
@@ -109,6 +110,10 @@ def figure(runs, patterns=None, kind: str = "time", segment: float | None = None
         peak = 0.0
         for label, d, _ in runs:
             t, x = d.time, d[name]
+            big = np.abs(x[np.isfinite(x)])
+            if big.size and big.max() > MAX_DRAWN:
+                raise CosimError(f"{name} ({label}): reaches {big.max():.3g}, beyond what can be drawn ({MAX_DRAWN:g}; "
+                                 f"a run stops once a signal passes 1e100)")
             if kind == "time":
                 ax.plot(t, x, label=label, lw=1)
             else:

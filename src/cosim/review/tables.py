@@ -19,7 +19,7 @@ def stats_table(path, signals=None) -> list[dict]:
         names = stream(path, signals=signals, warn=False).names
         for p in signals:
             if not any(matches(s, p) for s in names):
-                raise CosimError(f"{path}: --signals {p!r} matches no signal of the log" + near(p, names))
+                raise CosimError(f"{path}: --signals {shown(p)} matches no signal of the log" + near(p, names))
     data = read(path, signals=signals)
     rows = []
     for name, x in data.signals.items():

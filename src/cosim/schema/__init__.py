@@ -40,10 +40,23 @@ def _validator(name: str) -> jsonschema.Draft202012Validator:
 def check(instance, name: str, where) -> None:
     """Raise the first (outermost) mistake of ``instance`` against schema ``name`` as one line
     starting with ``where`` (the file)."""
+    _top_counts(instance, schema(name), where)  # before validating 10⁵ items one by one
     errors = sorted(_validator(name).iter_errors(instance),
                     key=lambda e: (len(list(e.absolute_path)), str(list(e.absolute_path))))
     if errors:
         raise CosimError(f"{where}: {message(errors[0])}")
+
+
+def _top_counts(instance, sch: dict, where) -> None:
+    """The counts (maxItems, maxProperties) of the top-level values, checked first."""
+    if not isinstance(instance, dict):
+        return
+    for key, prop in sch.get("properties", {}).items():
+        value = instance.get(key)
+        for bound in _COUNTS:
+            if isinstance(value, (list, dict)) and bound in prop and len(value) > prop[bound]:
+                raise CosimError(f"{where}: {key}: expected at most {prop[bound]:,} {_COUNTS[bound]}, "
+                                 f"got {len(value):,}")
 
 
 def unknown_keys(where: str, extra, allowed) -> str:

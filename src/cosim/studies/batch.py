@@ -121,6 +121,19 @@ def _count(n: float, where: str) -> None:
                          f"or use a coarser grid")
 
 
+MAX_BATCH_MEMORY = 1 << 30  # [bytes] the runs' configurations held while a batch is expanded
+
+
+def _check_memory(n_runs: float, orchestration_bytes: int, n_keys: int, path) -> None:
+    """Refuse a batch whose runs' configurations (each a copy of its orchestration, about 4 bytes in
+    memory per byte of JSON, and its values) would not fit in MAX_BATCH_MEMORY."""
+    need = n_runs * (4.0 * orchestration_bytes + 100.0 * n_keys)
+    if need > MAX_BATCH_MEMORY:
+        raise CosimError(f"{path}: {n_runs:.3g} runs of a {orchestration_bytes / 1e3:.0f} kB orchestration would "
+                         f"hold about {need / 1e9:.2g} GB of run configurations, more than the "
+                         f"{MAX_BATCH_MEMORY / 2**30:g} GiB a batch may; split it into several batches")
+
+
 def _canonical(v):
     """``v`` with every number a float: 1000, 1000.0 and 1e3 set the same parameter value."""
     if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -188,7 +201,6 @@ def sample_values(spec, where: str) -> list[dict]:
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise CosimError(f"{where}.n: expected a whole number of samples ≥ 1, got {shown(n)}")
     _count(n, f"{where}.n")
-    _count(n, f"{where}.n")
     keys = list(spec["bounds"])
     lo, hi = [], []
     for k in keys:
@@ -243,11 +255,13 @@ def load(path, extra: dict | None = None) -> BatchSpec:
     axes = {k: grid_values(v, f"{path}: grid.{k}") for k, v in grid.items()}
     n_grid = float(np.prod([float(len(v)) for v in axes.values()])) if axes else 1.0
     n_sample = spec["sample"].get("n", 1) if isinstance(spec.get("sample"), dict) else 1
+    n_sample = float(n_sample) if isinstance(n_sample, (int, float)) and not isinstance(n_sample, bool) else 1.0
     n_seeds = len(spec.get("seeds", [None]))
-    _count(len(cases) * n_grid * (n_sample if isinstance(n_sample, int) else 1) * n_seeds,
-           f"{path}: cases × grid × sample × seeds")
-    grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
-    samples = sample_values(spec["sample"], f"{path}: sample") if "sample" in spec else [{}]
+    n_runs = len(cases) * n_grid * n_sample * n_seeds
+    _count(n_runs, f"{path}: cases × grid × sample × seeds")
+    sample_keys = list(spec["sample"].get("bounds") or {}) if isinstance(spec.get("sample"), dict) else []
+    _check_memory(n_runs, max(len(json.dumps(raw)) for _, _, _, raw in case_list),
+                  len(common) + len(axes) + len(sample_keys), path)
     seeds = _distinct(spec.get("seeds", [None]), f"{path}: seeds")
     seed_parameter = spec.get("seed_parameter")
     track_spec = study_runs.check_track_spec(spec.get("track"), f"{path}: track")
@@ -255,11 +269,13 @@ def load(path, extra: dict | None = None) -> BatchSpec:
         raise CosimError(f"{path}: seeds: a seed needs a road generator (\"track\": {{\"kind\": \"iso8608\"}}) "
                          f"or a \"seed_parameter\" (e.g. \"rig.seed\")")
 
-    shared = [*common, *axes, *(samples[0] if samples else {}), *([seed_parameter] if seed_parameter else [])]
+    shared = [*common, *axes, *sample_keys, *([seed_parameter] if seed_parameter else [])]
     keys = list(dict.fromkeys([*common, *(k for _, s, _, _ in case_list for k in s), *shared[len(common):]]))
-    for name, cset, cbase, _ in case_list:  # every key against the orchestration it changes
+    for name, cset, cbase, _ in case_list:  # every key against the orchestration it changes, before sampling
         for k in dict.fromkeys([*shared, *cset]):
             study_runs.check_key(k, cbase, f"{path}" + (f": case {name!r}" if cbase is not base else ""))
+    grid_points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())] if axes else [{}]
+    samples = sample_values(spec["sample"], f"{path}: sample") if "sample" in spec else [{}]
 
     metric_specs = spec.get("metrics", [])
     for i, m in enumerate(metric_specs):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from cosim import schema
-from cosim.errors import CosimError
+from cosim.errors import CosimError, shown
 from cosim.vehicles.designs_002 import Design, Unit, parse_layout
 from cosim.fmu_sources.cosim_kernel.creep import kalker_coefficients  # the FMUs' own kernel
 from cosim.fmu_sources.cosim_kernel.network import NetworkForce
@@ -214,6 +214,9 @@ def _what(design: Design) -> str:
     return f"design {design.name} ({design.source}: {at}; S1 with the Table 2 defaults elsewhere)"
 
 
+MAX_CARS = 40  # cars of one train (23 FMU instances each)
+
+
 def train_002(cars: int = 1, layout: "str | Design" = "S1", speed: float = 80.0, track: str | None = None,
               stop_time: float = 4.0, step_size: float = 2e-3, vertical_step: float = 0.0) -> dict:
     """The 002 paper's 31-DOF car (Table 2), ``cars`` of them joined by its lateral couplers, with
@@ -221,8 +224,9 @@ def train_002(cars: int = 1, layout: "str | Design" = "S1", speed: float = 80.0,
     :class:`Design`).  ``vertical_step`` [m]: instead of the track's vertical profile, every wheelset
     rises by that step at the start, all at once (the input of the paper's comfort index J1)."""
     design = layout if isinstance(layout, Design) else parse_layout(layout)
-    if cars < 1:
-        raise CosimError(f"--cars {cars}: expected at least 1 car")
+    if not isinstance(cars, int) or isinstance(cars, bool) or not 1 <= cars <= MAX_CARS:
+        raise CosimError(f"--cars {shown(cars)}: expected a whole number of cars from 1 to {MAX_CARS} (23 FMU "
+                         f"instances each; a system has at most 1000)")
     geo = {"Lc": LC_002, "L1": T2["L1"]}
     bodies = {"body": {"m": T2["m_c"], "Ixx": T2["I_cx"], "Iyy": T2["I_cy"], "Izz": T2["I_cz"], "Lc": LC_002,
                        "b2": T2["b2"], "hcs": T2["h_S"] - T2["h_T"], "Le": LE_002,
