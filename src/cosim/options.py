@@ -111,7 +111,7 @@ class OptionError(CosimError):
         if self.option.kind == "switch":
             return f"{self.option.flag}: {self.problem}"
         flag = "-o" if self.option is OUTPUT else self.option.flag
-        value = self.value if isinstance(self.value, (int, float)) else shown(self.value, 60)
+        value = self.value if isinstance(self.value, (int, float)) else shown(self.value)
         return f"{flag} {value}: {self.problem}"
 
 
