@@ -299,6 +299,7 @@ def _metric_rows(logs, specs) -> list[dict]:
     """The metric table of the logs, read one at a time."""
     from cosim.logs.reader import check_count
     from cosim.review import logmetrics, plot
+
     check_count(logs, logmetrics.MAX_TABLED, "tabled together")
     logs_, units = itertools.tee((d, u) for _, d, u in plot.iter_runs(logs, logmetrics.needed_signals(specs)))
     return logmetrics.table((d for d, _ in logs_), specs, (u for _, u in units))  # in step: one log held
