@@ -978,7 +978,7 @@ def test_patterns_terms_metrics_and_columns_are_counted_before_use(tmp_path, log
     terms was accepted; 200 000 batch metrics took 64 s and 1.25 GB; a track header of 2e6 columns hung
     in the check for repeated names."""
     one_line(cosim_cli("export", log, "--csv", tmp_path / "x.csv", "--signals",
-                       *[f"x{i}.*" for i in range(1001)]), "--signals", "at most 1000 patterns")
+                       *[f"x{i}.*" for i in range(1001)]), "--signals", "at most 1000 glob patterns")
     assert not (tmp_path / "x.csv").exists()
     raw = json.loads(QUARTER.read_text())
     raw["track"]["file"] = str(ORCH / raw["track"]["file"])
@@ -1215,3 +1215,44 @@ def test_long_patterns_many_connections_and_undrawable_values_are_one_line(tmp_p
     huge = LogData(t, {"body.top.z.a": np.where(np.arange(64) % 2, 1e308, -1e308)})
     with pytest.raises(plot.CosimError, match="reaches 1e.308, beyond what can be drawn"):
         plot.figure([("run", huge, {})], ["body.top.z.a"], "psd")
+
+
+# -- an eleventh audit ----------------------------------------------------------------------------
+
+def test_synthesize_into_refuses_to_write_over_the_log_it_fitted(tmp_path, log):
+    """synthesize --from-log L --into O -o L replaced the 10 MB log with the orchestration's JSON."""
+    from cosim.errors import CosimError
+    from cosim.synthesis import orchestrate
+
+    before = log.read_bytes()
+    with pytest.raises(CosimError, match="is the --from-log log"):
+        orchestrate.write_into(ORCH / "rig_ballscrew_strut.json", log, "strut", "k || c", {"k": 1.0, "c": 1.0},
+                               read=[(log, "the --from-log log")])
+    assert log.read_bytes() == before
+
+
+def test_exact_names_are_any_number_and_globs_are_counted(tmp_path):
+    """compare of two logs with 10⁵ signals took 78 s and then blamed a --signals nobody gave: the
+    common names went in as 'patterns' and were matched as a list."""
+    from cosim.errors import CosimError
+    from cosim.patterns import select
+
+    names = [f"i{k}.x" for k in range(100_000)]
+    assert select(names, names[::-1]) == names  # exact names: looked up, no count
+    assert select(names, [f"i{k}.*" for k in range(1000)])[:2] == ["i0.x", "i1.x"]
+    with pytest.raises(CosimError, match="at most 1000 glob patterns, got 1001"):
+        select(names, [f"i{k}.*" for k in range(1001)])
+
+
+def test_resampling_modes_and_workers_are_bounded(tmp_path, log):
+    """60 points 1 ns apart in a 0.05 s log resampled onto 5e7 points (2.8 GB in modes, 1.7 GB in metrics);
+    modes of 1000 signals built a Hankel matrix beyond 3 GB; --workers 32 started 33 processes (2.5 GB) on
+    two cores."""
+    from cosim.review.analysis import MAX_UNIFORM, uniform
+
+    t = np.concatenate([np.arange(60) * 1e-9, np.linspace(1e-3, 0.05, 10)])
+    grid, (x,), dt = uniform(t, np.sin(t))
+    assert grid.size <= MAX_UNIFORM + 1 and grid[-1] == pytest.approx(0.05, rel=1e-4)
+    one_line(cosim_cli("modes", log, "--signals", "*"), "signals match", "at most 50")
+    one_line(cosim_cli("critical-speed", ORCH / "restrained_wheelset.json", "--workers", "100000"),
+             "--workers", "expected at most")

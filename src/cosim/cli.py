@@ -6,6 +6,7 @@ import contextlib
 import itertools
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -221,8 +222,9 @@ def _cmd_synthesize(args) -> int:
 
         if not args.output:
             raise CosimError("--into needs -o OUT.json (the orchestration with the network)")
+        read = [(args.from_log, "the --from-log log")] if args.from_log else []
         done = orchestrate.write_into(args.into, args.output, args.instance or
-                                      ("mechatronic" if args.electrical else "strut"), network, values)
+                                      ("mechatronic" if args.electrical else "strut"), network, values, read)
         print(f"wrote {args.output}: {done}")
     return 0
 
@@ -487,7 +489,7 @@ def _number(kind=float, low: float = 0.0, inclusive: bool = False, high: float =
 POSITIVE = _number()
 NON_NEGATIVE = _number(low=0.0, inclusive=True)
 COUNT = _number(int, 1, inclusive=True)
-WORKERS = _number(int, 1, inclusive=True, high=256)  # processes on one machine
+WORKERS = _number(int, 1, inclusive=True, high=4 * (os.cpu_count() or 1))  # processes on this machine
 FINITE = _number(low=-math.inf, inclusive=True)
 
 

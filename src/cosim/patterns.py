@@ -17,20 +17,20 @@ def matches(name: str, pattern: str) -> bool:
 
 
 def select(names, patterns, where: str = "--signals") -> list[str]:
-    """The names (in their order) that match any of ``patterns``; at most :data:`MAX_PATTERNS`
-    patterns (one line naming ``where`` otherwise).  Exact names are looked up, the globs tried as
-    one regular expression, so the cost is one pass over the names."""
+    """The names (in their order) that match any of ``patterns``.  Exact names are looked up (any
+    number of them), the globs tried as one regular expression, at most :data:`MAX_PATTERNS` of them
+    and each at most :data:`MAX_PATTERN_LENGTH` characters (one line naming ``where`` otherwise), so
+    the cost is one pass over the names."""
     from cosim.errors import CosimError
 
-    patterns = list(patterns)
-    if len(patterns) > MAX_PATTERNS:
-        raise CosimError(f"{where}: expected at most {MAX_PATTERNS} patterns, got {len(patterns)}; "
+    exact = set(patterns)
+    globs = [p for p in exact if any(c in p for c in "*?[")]
+    if len(globs) > MAX_PATTERNS:
+        raise CosimError(f"{where}: expected at most {MAX_PATTERNS} glob patterns, got {len(globs)}; "
                          f"a glob such as 'body.*' selects many signals at once")
-    long = next((p for p in patterns if len(p) > MAX_PATTERN_LENGTH), None)
+    long = next((p for p in globs if len(p) > MAX_PATTERN_LENGTH), None)
     if long is not None:
         raise CosimError(f"{where}: a pattern of {len(long)} characters; expected at most {MAX_PATTERN_LENGTH}")
-    exact = set(patterns)
-    globs = [p for p in patterns if any(c in p for c in "*?[")]
     rx = re.compile("|".join(fnmatch.translate(p) for p in globs)) if globs else None
     return [n for n in names if n in exact or (rx is not None and rx.match(n))]
 

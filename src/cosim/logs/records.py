@@ -50,7 +50,7 @@ class DamagedChunk(Exception):
 
 
 MAX_CHUNK = 256 * 2**20  # [bytes] uncompressed; cosim writes 256 KiB chunks, mcap's default is 1 MiB
-MAX_RATIO = 1000  # uncompressed / compressed of a chunk over 1 MiB (each message carries its own times)
+MAX_RATIO = 1000  # uncompressed / compressed of a chunk over 64 KiB (each message carries its own times)
 DAMAGE = f"its data do not match its declared size and CRC, or it would inflate more than {MAX_RATIO}×"
 
 
@@ -59,7 +59,7 @@ def _decompress(chunk: Chunk) -> bytes:
     inflating past its declared size, is treated as damaged by the caller)."""
     if chunk.uncompressed_size > MAX_CHUNK:
         raise ValueError("declares more than MAX_CHUNK")
-    if chunk.uncompressed_size > 2**20 and chunk.uncompressed_size > MAX_RATIO * len(chunk.data):
+    if chunk.uncompressed_size > 2**16 and chunk.uncompressed_size > MAX_RATIO * len(chunk.data):
         raise ValueError("inflates more than MAX_RATIO")  # a log bomb: cosim's own chunks stay far below
     if chunk.compression == "lz4":
         import lz4.frame

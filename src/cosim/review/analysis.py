@@ -14,11 +14,14 @@ def is_uniform(t) -> bool:
     return bool(np.allclose(d[:-1], h, rtol=1e-6, atol=1e-12) and d[-1] <= h * (1 + 1e-6))
 
 
+MAX_UNIFORM = 200_000  # points of a variable-step log resampled onto a uniform grid
+
+
 def uniform(t, *signals, dt: float | None = None):
     """(t_u, [x_u, …], dt): the signals on an equally spaced grid, for the methods that need one (filters,
     spectra, realisation).  A uniform log is returned as it is; a variable-step log is interpolated by
-    cubic splines onto steps of ``dt`` (default: its 10th-percentile step, at most 2e5 points, at most
-    its median step) [s]."""
+    cubic splines onto steps of ``dt`` (default: its 10th-percentile step, but at most MAX_UNIFORM
+    points) [s]."""
     t = np.asarray(t, dtype=float)
     xs = [np.asarray(x, dtype=float) for x in signals]
     if is_uniform(t):
@@ -29,7 +32,7 @@ def uniform(t, *signals, dt: float | None = None):
     t, xs = t[keep], [x[keep] for x in xs]
     d = np.diff(t)
     if dt is None:
-        dt = min(max(float(np.percentile(d, 10)), (t[-1] - t[0]) / 2e5), float(np.median(d)))
+        dt = max(min(float(np.percentile(d, 10)), float(np.median(d))), (t[-1] - t[0]) / MAX_UNIFORM)
     grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt * (1 + 1e-12))) + 1)
     return grid, [CubicSpline(t, x)(grid) for x in xs], dt
 

@@ -70,7 +70,8 @@ def report(paths, out, signals=None, metric_specs=None, title: str | None = None
     the plotted and compared signals (default: those of DEFAULT_PLOTS in every log);
     ``metric_specs``: see :mod:`cosim.review.logmetrics` (default: the metrics that apply)."""
     heads = [stream(p).keep for p in paths]  # names only: no message is read yet
-    common = [n for n in heads[0] if all(n in h for h in heads[1:])]
+    kept = [set(h) for h in heads[1:]]
+    common = [n for n in heads[0] if all(n in k for k in kept)]
     shown = ([n for p in signals for n in common if matches(n, p)] if signals
              else [n for n in DEFAULT_PLOTS if n in common]) or common[:4]
     missing = [p for p in signals or () if not any(matches(n, p) for n in common)]

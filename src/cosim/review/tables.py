@@ -67,6 +67,7 @@ def _num(v) -> str:
 
 
 MAX_COMPARED = 256  # logs of one comparison, streamed together (each holds a chunk, ~2 MB at most)
+MAX_MODE_SIGNALS = 50  # signals of one realisation (its Hankel matrix has 200 rows per signal)
 MIN_MODE_POINTS = 20  # logged points the identification of modes needs
 
 
@@ -75,6 +76,9 @@ def modes(path, signals, start=None, as_json: bool = False, levels: int = 4) -> 
     data = read(path, signals=signals)
     if not data.signals:
         raise CosimError(f"{path}: no signal matches {' '.join(signals)}")
+    if len(data.signals) > MAX_MODE_SIGNALS:
+        raise CosimError(f"--signals: {len(data.signals)} signals match; modes are identified from at most "
+                         f"{MAX_MODE_SIGNALS} (the realisation's matrices grow with their number)")
     keep = data.time >= (start if start is not None else data.time[0])
     t = data.time[keep]
     if t.size < MIN_MODE_POINTS:
@@ -155,7 +159,8 @@ def compare(paths, signals=None, reference: int = 0, chunk_messages: int = 65536
     check_count(paths, MAX_COMPARED, "compared together")
     chunk_messages = max(1024, chunk_messages // len(paths))  # the batches of all logs, not each, bounded
     heads = [stream(p, signals=signals) for p in paths]
-    common = [n for n in heads[0].keep if all(n in h.keep for h in heads[1:])]
+    kept = [set(h.keep) for h in heads[1:]]
+    common = [n for n in heads[0].keep if all(n in k for k in kept)]
     if not common:
         raise CosimError(f"no signal is in every log{' and matches ' + ' '.join(signals) if signals else ''}")
     spans = [time_span(p) for p in paths]

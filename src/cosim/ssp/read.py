@@ -36,6 +36,8 @@ def _parse(z: zipfile.ZipFile, member: str, where: str):
     except (zipfile.BadZipFile, zlib.error, EOFError) as e:
         raise CosimError(f"{where}: {member}: cannot be read from the archive ({e})") from None
     except etree.XMLSyntaxError as e:
+        if "memory" in str(e).lower() or str(e).strip() in ("", "unknown error"):
+            raise MemoryError from None  # libxml2 out of memory, not the file's fault
         raise CosimError(f"{where}: {member}: malformed XML: {e}") from None
 
 
@@ -120,13 +122,20 @@ def to_raw(path) -> tuple[dict, Path]:
             src = _inside(dest, c.get("source", ""), f"{ssd}: Component {cname!r}", "source")
             instances[cname] = {"fmu": str(src), "parameters": {}}
 
-        parsed, applied = {}, [0]  # each .ssv file parsed once; parameters set so far
+        parsed, applied, read_bytes = {}, [0], [0]  # each .ssv parsed once; parameters set; its XML so far
 
         def bind(binding, where, component=None):
             src = binding.get("source")
             at = f"{ssd}: {where}"
             if src is not None:
                 if src not in parsed:
+                    try:
+                        read_bytes[0] += z.getinfo(src).file_size
+                    except KeyError:
+                        pass  # _parse names the missing member
+                    if read_bytes[0] > MAX_XML:
+                        raise CosimError(f"{at}: the archive's .ssv files come to more than {MAX_XML // 2**20} MiB "
+                                         f"of XML, the most cosim reads from one archive")
                     parsed[src] = _parse(z, src, at)
                 pset = parsed[src]
                 prefix, at = "", f"{path}: {clip(src, 60)} (bound in {where})"

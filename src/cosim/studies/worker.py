@@ -126,6 +126,8 @@ def execute(payload: dict, attempt: int = 1) -> dict:
             metrics = compute_metrics(log_path, payload["metrics"])
     except CosimError as e:
         status, error = "failed", str(e)
+    except MemoryError:
+        status, error = "failed", "out of memory: the run needed more memory than this worker had"
     except Exception as e:  # an FMU or library failure: recorded, the batch goes on
         status, error = "failed", f"{type(e).__name__}: {e}"
         traceback.print_exc(file=sys.stderr)

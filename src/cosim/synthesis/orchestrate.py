@@ -10,13 +10,14 @@ from cosim.files import check_target, named_by_orchestration, read_json, relocat
 STRUT_ELEMENTS = ("k", "k2", "k3", "c", "c2", "c3", "b", "b2", "b3")
 
 
-def write_into(path, out, instance: str, network: str, values: dict | None = None) -> str:
+def write_into(path, out, instance: str, network: str, values: dict | None = None, read=()) -> str:
     """Put a mechanical network (``network`` expression and element ``values``) into the strut
     ``instance``, or an electrical netlist (``values`` None) into the mechatronic unit's ``circuit1``;
-    write the orchestration to ``out``.  Returns what was set, as text."""
+    write the orchestration to ``out``.  ``read``: the command's other inputs, (path, what) pairs, which
+    ``out`` may not be either (the log a function was fitted from).  Returns what was set, as text."""
     path, out = Path(path), Path(out)
     raw = read_json(path, "orchestration")
-    inputs = named_by_orchestration(path, raw)
+    inputs = [*named_by_orchestration(path, raw), *read]
     check_target(out, inputs, "orchestration")
     spec = raw.get("instances", {}).get(instance)
     want = "strut" if values is not None else "mechatronic"
