@@ -270,7 +270,8 @@ def _damaged(path: Path, offset: int):
 
     from cosim.logs.records import DAMAGE
 
-    return CosimError(f"{path}: the chunk at byte {offset} is damaged ({DAMAGE}); 'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
+    return CosimError(f"{path}: the chunk at byte {offset} is damaged ({DAMAGE}); "
+                      f"'cosim recover {path} -o FIXED.mcap' keeps every other chunk")
 
 
 def _messages_indexed(path: Path, start, end):

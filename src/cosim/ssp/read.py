@@ -36,7 +36,7 @@ def _parse(z: zipfile.ZipFile, member: str, where: str):
     except (zipfile.BadZipFile, zlib.error, EOFError) as e:
         raise CosimError(f"{where}: {member}: cannot be read from the archive ({e})") from None
     except etree.XMLSyntaxError as e:
-        if "memory" in str(e).lower() or str(e).strip() in ("", "unknown error"):
+        if "memory" in str(e).lower():
             raise MemoryError from None  # libxml2 out of memory, not the file's fault
         raise CosimError(f"{where}: {member}: malformed XML: {e}") from None
 
